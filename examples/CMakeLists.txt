@@ -1,0 +1,19 @@
+# Example executables. Builds in-tree (from the top-level project) or standalone against an
+# installed package: cmake -S examples -B build-examples -DCMAKE_PREFIX_PATH=<prefix>.
+cmake_minimum_required(VERSION 3.16)
+project(EngramExamples LANGUAGES CXX)
+
+if(NOT TARGET engram::engram)
+  find_package(Engram 0.1 REQUIRED)
+endif()
+
+# engram_add_example(<folder> <executable>) builds examples/<folder>/main.cpp.
+function(engram_add_example folder executable)
+  add_executable(${executable} ${folder}/main.cpp)
+  target_link_libraries(${executable} PRIVATE engram::engram)
+  if(TARGET engram_project_options)
+    target_link_libraries(${executable} PRIVATE engram_project_options)
+  endif()
+endfunction()
+
+engram_add_example(inspect engram-inspect)

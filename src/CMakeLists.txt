@@ -1,0 +1,59 @@
+# The engram library. Sources are listed per module, in dependency order.
+add_library(engram)
+add_library(engram::engram ALIAS engram)
+
+target_sources(engram PRIVATE
+  # core
+  core/check.cpp
+  core/errors.cpp
+  core/link.cpp
+  core/log.cpp
+  core/pose_graph.cpp
+  core/sensor_data.cpp
+  core/transform.cpp
+  # io
+  io/carmen.cpp
+  io/image_sequence.cpp
+  io/line_reader.cpp
+  io/loop_closure_ground_truth.cpp
+  io/occupancy_grid_io.cpp
+  io/point_cloud_io.cpp
+  io/pose_graph_io.cpp
+  io/g2o_format.cpp
+  io/toro_format.cpp
+  io/text_fields.cpp
+  io/trajectory_io.cpp
+  io/tum_rgbd.cpp
+  # facade
+  rtabmap/rtabmap.cpp)
+
+configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"
+               "${PROJECT_BINARY_DIR}/include/engram/version.hpp" @ONLY)
+include(GenerateExportHeader)
+generate_export_header(engram
+  BASE_NAME ENGRAM
+  EXPORT_FILE_NAME "${PROJECT_BINARY_DIR}/include/engram/export.hpp")
+
+target_include_directories(engram
+  PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(engram PUBLIC cxx_std_17)
+set_target_properties(engram PROPERTIES
+  CXX_EXTENSIONS OFF
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME engram)
+
+target_link_libraries(engram
+  PUBLIC
+    Eigen3::Eigen
+    opencv_core opencv_imgproc opencv_imgcodecs opencv_features2d opencv_flann opencv_calib3d
+    opencv_videoio
+  PRIVATE
+    $<BUILD_INTERFACE:engram_project_options>
+    SQLite::SQLite3
+    FLANN::FLANN
+    ZLIB::ZLIB
+    BZip2::BZip2)

@@ -1,0 +1,1 @@
+// Implemented in the io work of issue 2.

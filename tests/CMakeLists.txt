@@ -1,0 +1,45 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(ENGRAM_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Shared real data read by the tests when ENGRAM_DATA_DIR is not set")
+
+# Shared fixtures: data-folder lookup, temporary folders, mutated copies of files.
+add_library(engram_testing STATIC testing/test_data.cpp testing/mutation.cpp)
+target_include_directories(engram_testing PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/testing")
+target_compile_definitions(engram_testing PRIVATE
+  ENGRAM_DEFAULT_DATA_DIR="${ENGRAM_DEFAULT_DATA_DIR}")
+target_link_libraries(engram_testing PUBLIC GTest::gtest PRIVATE engram_project_options)
+
+# engram_add_test(<module> <unit>) builds tests/<module>/<unit>_test.cpp into engram_<unit>_test.
+function(engram_add_test module unit)
+  set(target engram_${unit}_test)
+  add_executable(${target} ${module}/${unit}_test.cpp)
+  # Private headers of the module under test (e.g. src/io/line_reader.hpp).
+  target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}/src/${module}")
+  target_link_libraries(${target} PRIVATE engram::engram engram_testing GTest::gtest_main
+                                          engram_project_options)
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;${module}")
+endfunction()
+
+engram_add_test(core check)
+engram_add_test(core link)
+engram_add_test(core log)
+engram_add_test(core pose_graph)
+engram_add_test(core sensor_data)
+engram_add_test(core transform)
+engram_add_test(io carmen)
+engram_add_test(io image_sequence)
+engram_add_test(io line_reader)
+engram_add_test(io loop_closure_ground_truth)
+engram_add_test(io occupancy_grid_io)
+engram_add_test(io point_cloud_io)
+engram_add_test(io pose_graph_io)
+engram_add_test(io text_fields)
+engram_add_test(io trajectory_io)
+engram_add_test(io tum_rgbd)
+engram_add_test(io mutation)
+engram_add_test(rtabmap rtabmap)
+
+# The package as a consumer sees it.
+include(package_tests.cmake)

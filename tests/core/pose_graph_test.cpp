@@ -1,0 +1,3 @@
+#include <gtest/gtest.h>
+
+TEST(Placeholder, ReplacedByTheRealTests) { GTEST_SKIP() << "not written yet"; }
