@@ -97,8 +97,12 @@ double normalizeAngle(double angle) {
 }
 
 double rotationAngle(const Transform& transform) {
-  const double cos_angle = std::clamp((transform.linear().trace() - 1.0) * 0.5, -1.0, 1.0);
-  return std::acos(cos_angle);
+  // atan2 of sin and cos keeps full precision near 0 and pi, where acos(trace) does not.
+  const Eigen::Matrix3d& r = transform.linear();
+  const double sin_angle =
+      0.5 * Eigen::Vector3d(r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1)).norm();
+  const double cos_angle = 0.5 * (r.trace() - 1.0);
+  return std::atan2(sin_angle, cos_angle);
 }
 
 bool isValidRigid(const Transform& transform, double tolerance) {

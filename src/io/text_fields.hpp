@@ -16,6 +16,8 @@ class TextFields {
   TextFields(std::string_view line, const std::string& path, std::size_t line_number);
 
   std::size_t size() const { return fields_.size(); }
+  std::size_t lineNumber() const { return line_number_; }
+  const std::string& path() const { return path_; }
   bool empty() const { return fields_.empty(); }
   std::string_view operator[](std::size_t index) const { return fields_[index]; }
 

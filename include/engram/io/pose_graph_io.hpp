@@ -37,14 +37,16 @@ ENGRAM_EXPORT PoseGraph readPoseGraph(const std::string& path);
 ENGRAM_EXPORT PoseGraph readPoseGraph(const std::string& path, PoseGraphFormat format);
 
 /// Writes `graph` in the given format (the inverse of readPoseGraph's conversions) with
-/// 17 significant digits, so that readPoseGraph(writePoseGraph(g)) == g exactly for g2o
-/// files. Throws IoError when the file cannot be written.
+/// 17 significant digits: reading it back gives the same ids, translations and (g2o)
+/// information bit for bit; rotations, which pass through a quaternion or angles, agree to
+/// 1e-14. Throws IoError when the file cannot be written.
 ENGRAM_EXPORT void writePoseGraph(const PoseGraph& graph, const std::string& path);
 ENGRAM_EXPORT void writePoseGraph(const PoseGraph& graph, const std::string& path,
                                   PoseGraphFormat format);
 
-/// Fills the poses of nodes that have none from the odometry chain (see readPoseGraph).
-/// Nodes not connected to any posed node stay without pose.
+/// Fills the poses of nodes that have none from the odometry chain (see readPoseGraph). When
+/// the graph has no pose at all, each connected component starts at the identity at its
+/// smallest id; otherwise nodes not connected to a posed node stay without pose.
 ENGRAM_EXPORT void initializeFromOdometryChain(PoseGraph& graph);
 
 }  // namespace engram::io
