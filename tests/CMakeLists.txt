@@ -43,3 +43,17 @@ engram_add_test(rtabmap rtabmap)
 
 # The package as a consumer sees it.
 include(package_tests.cmake)
+
+# Tests that write compressed fixtures themselves.
+target_link_libraries(engram_line_reader_test PRIVATE ZLIB::ZLIB BZip2::BZip2)
+target_link_libraries(engram_carmen_test PRIVATE ZLIB::ZLIB)
+
+# End to end: the demo's job, engram-inspect over the whole shared data folder.
+if(ENGRAM_BUILD_EXAMPLES)
+  if(IS_DIRECTORY "${ENGRAM_DEFAULT_DATA_DIR}")
+    add_test(NAME inspect_shared_data COMMAND engram-inspect --process "${ENGRAM_DEFAULT_DATA_DIR}")
+    set_tests_properties(inspect_shared_data PROPERTIES LABELS "end_to_end")
+  else()
+    message(STATUS "Shared data not found at ${ENGRAM_DEFAULT_DATA_DIR}: end-to-end test inspect_shared_data skipped")
+  endif()
+endif()

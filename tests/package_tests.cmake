@@ -40,3 +40,13 @@ add_test(NAME add_subdirectory_consumer
     --build-options ${ENGRAM_FORWARDED_OPTIONS} -DENGRAM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
     --test-command engram_consumer)
 set_tests_properties(add_subdirectory_consumer PROPERTIES LABELS package)
+
+# The examples folder is a standalone project too: build it against the installed package.
+add_test(NAME examples_against_installed_package
+  COMMAND ${CMAKE_CTEST_COMMAND}
+    --build-and-test "${PROJECT_SOURCE_DIR}/examples" "${ENGRAM_PACKAGE_TEST_DIR}/examples"
+    --build-generator ${CMAKE_GENERATOR}
+    --build-options ${ENGRAM_FORWARDED_OPTIONS} -DCMAKE_PREFIX_PATH=${ENGRAM_PACKAGE_PREFIX}
+    --test-command engram-inspect "${PROJECT_SOURCE_DIR}/cmake")
+set_tests_properties(examples_against_installed_package PROPERTIES
+  FIXTURES_REQUIRED engram_installed LABELS package)

@@ -54,7 +54,7 @@ std::optional<std::string> Link::validate() const {
     error << "transform, violated: finite rigid transform (orthonormal rotation)";
   } else if (!information.allFinite()) {
     error << "information, violated: finite values";
-  } else if (!information.isApprox(information.transpose(), 1e-9 * (1.0 + information.norm()))) {
+  } else if ((information - information.transpose()).norm() > 1e-9 * (1.0 + information.norm())) {
     error << "information, violated: symmetric";
   } else {
     const double min_eigenvalue =

@@ -24,7 +24,9 @@ Eigen::Matrix3d leftJacobianSo3(const Eigen::Vector3d& phi) {
   const Eigen::Matrix3d phi_hat = skew(phi);
   if (angle < kSmallAngle) return Eigen::Matrix3d::Identity() + 0.5 * phi_hat;
   const double a2 = angle * angle;
-  return Eigen::Matrix3d::Identity() + (1.0 - std::cos(angle)) / a2 * phi_hat +
+  // 1 - cos(angle) = 2 sin^2(angle / 2), without the cancellation of 1 - cos at small angles.
+  const double half_sin = std::sin(0.5 * angle);
+  return Eigen::Matrix3d::Identity() + 2.0 * half_sin * half_sin / a2 * phi_hat +
          (angle - std::sin(angle)) / (a2 * angle) * phi_hat * phi_hat;
 }
 }  // namespace
@@ -66,7 +68,8 @@ XyzRpy toXyzRpy(const Transform& transform) {
   pose.y = transform.translation().y();
   pose.z = transform.translation().z();
   // R = Rz(yaw) Ry(pitch) Rx(roll): r20 = -sin(pitch), r21/r22 give roll, r10/r00 give yaw.
-  pose.pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  // atan2 rather than asin(-r20), which loses half the digits near pitch = +-pi/2.
+  pose.pitch = std::atan2(-r(2, 0), std::hypot(r(0, 0), r(1, 0)));
   if (std::abs(r(2, 0)) < 1.0 - 1e-12) {
     pose.roll = std::atan2(r(2, 1), r(2, 2));
     pose.yaw = std::atan2(r(1, 0), r(0, 0));

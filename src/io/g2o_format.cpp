@@ -10,8 +10,8 @@
 
 namespace engram::io {
 namespace {
-constexpr std::size_t kEdgeSe2Fields = 12;   // tag, 2 ids, 3 measurement, 6 information
-constexpr std::size_t kEdgeSe3Fields = 31;   // tag, 2 ids, 7 measurement, 21 information
+constexpr std::size_t kEdgeSe2Fields = 12;  // tag, 2 ids, 3 measurement, 6 information
+constexpr std::size_t kEdgeSe3Fields = 31;  // tag, 2 ids, 7 measurement, 21 information
 
 void parseVertexSe2(const TextFields& fields, PoseGraphBuilder& builder) {
   fields.requireCount(5, "VERTEX_SE2");
@@ -26,9 +26,9 @@ void parseEdgeSe2(const TextFields& fields, PoseGraphBuilder& builder) {
   Link link;
   link.from = fields.integer(1, "EDGE_SE2");
   link.to = fields.integer(2, "EDGE_SE2");
-  link.transform = makePlanarTransform(fields.finiteDouble(3, "EDGE_SE2"),
-                                       fields.finiteDouble(4, "EDGE_SE2"),
-                                       fields.finiteDouble(5, "EDGE_SE2"));
+  link.transform =
+      makePlanarTransform(fields.finiteDouble(3, "EDGE_SE2"), fields.finiteDouble(4, "EDGE_SE2"),
+                          fields.finiteDouble(5, "EDGE_SE2"));
   const Eigen::Matrix3d planar = readUpperTriangle(fields, 6, 3, "EDGE_SE2");
   link.information = planarToInformation6(planar);
   builder.addEdge(fields, GraphDimension::k2D, std::move(link));
@@ -99,7 +99,8 @@ void writeG2o(const PoseGraph& graph, const std::string& path) {
   for (const Link& link : graph.links) {
     if (planar) {
       const Eigen::Vector3d v = toPlanarVector(link.transform);
-      out << "EDGE_SE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' ' << v.z();
+      out << "EDGE_SE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' '
+          << v.z();
       writeUpperTriangle(out, information6ToPlanar(link.information));
     } else {
       const Eigen::Quaterniond q(link.transform.linear());

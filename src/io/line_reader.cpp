@@ -89,9 +89,9 @@ class Bzip2Source final : public LineReader::Source {
     if (error == BZ_STREAM_END) {
       finished_ = true;
     } else if (error != BZ_OK) {
-      throw IoError(path_, error == BZ_UNEXPECTED_EOF ? "truncated bzip2 stream"
-                                                      : "corrupted bzip2 stream (code " +
-                                                            std::to_string(error) + ")");
+      throw IoError(path_, error == BZ_UNEXPECTED_EOF
+                               ? "truncated bzip2 stream"
+                               : "corrupted bzip2 stream (code " + std::to_string(error) + ")");
     }
     return static_cast<std::size_t>(count);
   }

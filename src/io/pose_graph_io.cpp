@@ -143,7 +143,8 @@ void PoseGraphBuilder::addEdge(const TextFields& fields, GraphDimension dimensio
   setDimension(fields, dimension);
   if (link.from < 0 || link.to < 0) fields.fail(std::string(fields[0]) + ": negative vertex id");
   if (link.from == link.to) {
-    fields.fail(std::string(fields[0]) + ": edge from vertex " + std::to_string(link.from) + " to itself");
+    fields.fail(std::string(fields[0]) + ": edge from vertex " + std::to_string(link.from) +
+                " to itself");
   }
   graph_.links.push_back(std::move(link));
   edge_lines_.push_back(fields.lineNumber());
@@ -160,16 +161,18 @@ PoseGraph PoseGraphBuilder::finish() {
       const Link& link = graph_.links[i];
       for (NodeId id : {link.from, link.to}) {
         if (!graph_.poses.count(id)) {
-          throw ParseError(path_, edge_lines_[i], "edge " + std::to_string(link.from) + " -> " +
-                                         std::to_string(link.to) + " refers to vertex " +
-                                         std::to_string(id) + ", which the file does not define");
+          throw ParseError(path_, edge_lines_[i],
+                           "edge " + std::to_string(link.from) + " -> " + std::to_string(link.to) +
+                               " refers to vertex " + std::to_string(id) +
+                               ", which the file does not define");
         }
       }
     }
   }
   for (NodeId id : graph_.fixed) {
     if (!graph_.poses.count(id)) {
-      throw ParseError(path_, 0, "FIX of vertex " + std::to_string(id) + ", which the file does not define");
+      throw ParseError(path_, 0,
+                       "FIX of vertex " + std::to_string(id) + ", which the file does not define");
     }
   }
   return std::move(graph_);
@@ -205,7 +208,8 @@ Eigen::MatrixXd readUpperTriangle(const TextFields& fields, std::size_t first, i
   return matrix;
 }
 
-Transform transformFromFileQuaternion(const TextFields& fields, std::size_t first, const char* what) {
+Transform transformFromFileQuaternion(const TextFields& fields, std::size_t first,
+                                      const char* what) {
   double values[7];
   for (std::size_t i = 0; i < 7; ++i) values[i] = fields.finiteDouble(first + i, what);
   const double norm = std::sqrt(values[3] * values[3] + values[4] * values[4] +

@@ -20,9 +20,9 @@ Eigen::Matrix3d toroRotation(double dtheta) {
 
 void parseVertex2(const TextFields& fields, PoseGraphBuilder& builder) {
   fields.requireCount(5, "VERTEX2");
-  const Transform pose = makePlanarTransform(fields.finiteDouble(2, "VERTEX2"),
-                                             fields.finiteDouble(3, "VERTEX2"),
-                                             fields.finiteDouble(4, "VERTEX2"));
+  const Transform pose =
+      makePlanarTransform(fields.finiteDouble(2, "VERTEX2"), fields.finiteDouble(3, "VERTEX2"),
+                          fields.finiteDouble(4, "VERTEX2"));
   builder.addVertex(fields, GraphDimension::k2D, fields.integer(1, "VERTEX2"), pose);
 }
 
@@ -32,8 +32,8 @@ void parseEdge2(const TextFields& fields, PoseGraphBuilder& builder) {
   link.from = fields.integer(1, "EDGE2");
   link.to = fields.integer(2, "EDGE2");
   const double dtheta = fields.finiteDouble(5, "EDGE2");
-  link.transform = makePlanarTransform(fields.finiteDouble(3, "EDGE2"),
-                                       fields.finiteDouble(4, "EDGE2"), dtheta);
+  link.transform =
+      makePlanarTransform(fields.finiteDouble(3, "EDGE2"), fields.finiteDouble(4, "EDGE2"), dtheta);
   // TORO's order: xx xy yy tt xt yt.
   const double xx = fields.finiteDouble(6, "EDGE2");
   const double xy = fields.finiteDouble(7, "EDGE2");
@@ -109,14 +109,15 @@ void writeToro(const PoseGraph& graph, const std::string& path) {
     if (planar) {
       const Eigen::Vector3d v = toPlanarVector(link.transform);
       const Eigen::Matrix3d rotation = toroRotation(v.z());
-      const Eigen::Matrix3d toro = rotation * information6ToPlanar(link.information) * rotation.transpose();
+      const Eigen::Matrix3d toro =
+          rotation * information6ToPlanar(link.information) * rotation.transpose();
       out << "EDGE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' ' << v.z()
           << ' ' << toro(0, 0) << ' ' << toro(0, 1) << ' ' << toro(1, 1) << ' ' << toro(2, 2) << ' '
           << toro(0, 2) << ' ' << toro(1, 2) << '\n';
     } else {
       const XyzRpy v = toXyzRpy(link.transform);
-      out << "EDGE3 " << link.from << ' ' << link.to << ' ' << v.x << ' ' << v.y << ' ' << v.z << ' '
-          << v.roll << ' ' << v.pitch << ' ' << v.yaw;
+      out << "EDGE3 " << link.from << ' ' << link.to << ' ' << v.x << ' ' << v.y << ' ' << v.z
+          << ' ' << v.roll << ' ' << v.pitch << ' ' << v.yaw;
       for (int r = 0; r < 6; ++r) {
         for (int c = r; c < 6; ++c) out << ' ' << link.information(r, c);
       }

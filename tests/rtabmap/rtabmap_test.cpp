@@ -1,3 +1,151 @@
+// Unit tests of the engram::Rtabmap facade (engram/rtabmap.hpp).
+#include "engram/rtabmap.hpp"
+
 #include <gtest/gtest.h>
 
-TEST(Placeholder, ReplacedByTheRealTests) { GTEST_SKIP() << "not written yet"; }
+#include <cstddef>
+#include <cstdint>
+#include <initializer_list>
+#include <optional>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+#include <opencv2/core.hpp>
+
+#include "engram/core/errors.hpp"
+
+namespace engram {
+namespace {
+
+// A minimal valid frame: a grey image and nothing else.
+SensorData makeFrame(std::int64_t id) {
+  SensorData data;
+  data.id = id;
+  data.stamp = 0.1 * static_cast<double>(id);
+  data.image = cv::Mat(48, 64, CV_8UC1, cv::Scalar(static_cast<double>(id % 256)));
+  return data;
+}
+
+// A frame that fails SensorData::validate(): depth not the size of the image.
+SensorData makeInconsistentFrame(std::int64_t id) {
+  SensorData data = makeFrame(id);
+  data.depth = cv::Mat(24, 32, CV_16UC1, cv::Scalar(1000));
+  CameraModel camera;
+  camera.fx = camera.fy = 50.0;
+  camera.cx = 31.5;
+  camera.cy = 23.5;
+  camera.image_size = cv::Size(64, 48);
+  data.camera = camera;
+  return data;
+}
+
+// Expects process() to throw DataError whose message contains each of `parts`.
+void expectRejected(Rtabmap& rtabmap, const SensorData& data, std::initializer_list<const char*> parts) {
+  try {
+    rtabmap.process(data);
+    ADD_FAILURE() << "frame " << data.id << " was accepted";
+  } catch (const DataError& error) {
+    const std::string what = error.what();
+    for (const char* part : parts) {
+      EXPECT_NE(what.find(part), std::string::npos) << "missing \"" << part << "\" in: " << what;
+    }
+  }
+}
+
+TEST(RtabmapOptions, DefaultsAreValid) {
+  const std::optional<std::string> error = RtabmapOptions{}.validate();
+  EXPECT_FALSE(error.has_value()) << *error;
+  EXPECT_NO_THROW(Rtabmap{});
+  EXPECT_NO_THROW(Rtabmap{RtabmapOptions{}});
+}
+
+TEST(Rtabmap, StartsWithNoFrames) {
+  const Rtabmap rtabmap;
+  EXPECT_EQ(rtabmap.framesProcessed(), 0U);
+  EXPECT_FALSE(rtabmap.options().validate().has_value());
+}
+
+TEST(Rtabmap, ProcessCountsFrames) {
+  Rtabmap rtabmap;
+  for (std::int64_t id = 1; id <= 5; ++id) {
+    const ProcessResult result = rtabmap.process(makeFrame(id));
+    EXPECT_EQ(result.frames_processed, static_cast<std::size_t>(id));
+    EXPECT_EQ(result.loop_closure_id, kInvalidNodeId);
+    EXPECT_GE(result.total_ms, 0.0);
+    EXPECT_EQ(rtabmap.framesProcessed(), static_cast<std::size_t>(id));
+  }
+}
+
+TEST(Rtabmap, AcceptsAConsistentRgbdFrame) {
+  Rtabmap rtabmap;
+  SensorData data = makeInconsistentFrame(3);
+  data.depth = cv::Mat(48, 64, CV_16UC1, cv::Scalar(1000));
+  ASSERT_FALSE(data.validate().has_value()) << *data.validate();
+  EXPECT_EQ(rtabmap.process(data).frames_processed, 1U);
+}
+
+TEST(Rtabmap, RejectsAnInvalidFrameNamingIt) {
+  Rtabmap rtabmap;
+  rtabmap.process(makeFrame(1));
+  expectRejected(rtabmap, makeInconsistentFrame(42), {"frame 42", "depth size"});
+  EXPECT_THROW(rtabmap.process(makeInconsistentFrame(43)), DataError);
+  EXPECT_THROW(rtabmap.process(makeInconsistentFrame(44)), Error) << "DataError is an engram::Error";
+}
+
+TEST(Rtabmap, InvalidFrameDoesNotChangeTheCount) {
+  Rtabmap rtabmap;
+  rtabmap.process(makeFrame(1));
+  rtabmap.process(makeFrame(2));
+  EXPECT_THROW(rtabmap.process(makeInconsistentFrame(3)), DataError);
+  EXPECT_EQ(rtabmap.framesProcessed(), 2U);
+  SensorData negative = makeFrame(4);
+  negative.id = -4;
+  EXPECT_THROW(rtabmap.process(negative), DataError);
+  EXPECT_EQ(rtabmap.framesProcessed(), 2U);
+  // Processing continues normally afterwards.
+  EXPECT_EQ(rtabmap.process(makeFrame(5)).frames_processed, 3U);
+  EXPECT_EQ(rtabmap.framesProcessed(), 3U);
+}
+
+TEST(Rtabmap, RejectsAFrameWithoutImage) {
+  Rtabmap rtabmap;
+  SensorData data = makeFrame(7);
+  data.image.release();
+  ASSERT_FALSE(data.validate().has_value()) << "consistent, but without an image";
+  expectRejected(rtabmap, data, {"frame 7", "image"});
+  EXPECT_EQ(rtabmap.framesProcessed(), 0U);
+
+  SensorData laser_only;
+  laser_only.id = 8;
+  laser_only.scan.points = {Eigen::Vector2f(1.0F, 0.0F)};
+  expectRejected(rtabmap, laser_only, {"frame 8", "image"});
+  EXPECT_EQ(rtabmap.framesProcessed(), 0U);
+}
+
+TEST(Rtabmap, MoveConstructionKeepsTheCount) {
+  static_assert(std::is_nothrow_move_constructible_v<Rtabmap>);
+  static_assert(std::is_nothrow_move_assignable_v<Rtabmap>);
+  static_assert(!std::is_copy_constructible_v<Rtabmap>);
+  Rtabmap original;
+  original.process(makeFrame(1));
+  original.process(makeFrame(2));
+  Rtabmap moved(std::move(original));
+  EXPECT_EQ(moved.framesProcessed(), 2U);
+  EXPECT_EQ(moved.process(makeFrame(3)).frames_processed, 3U);
+}
+
+TEST(Rtabmap, MoveAssignmentKeepsTheCount) {
+  Rtabmap source;
+  source.process(makeFrame(1));
+  source.process(makeFrame(2));
+  source.process(makeFrame(3));
+  Rtabmap target;
+  target.process(makeFrame(10));
+  target = std::move(source);
+  EXPECT_EQ(target.framesProcessed(), 3U);
+  EXPECT_EQ(target.process(makeFrame(4)).frames_processed, 4U);
+}
+
+}  // namespace
+}  // namespace engram

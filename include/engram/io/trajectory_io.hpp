@@ -24,7 +24,7 @@ using Trajectory = std::vector<StampedPose>;
 /// lines are skipped; quaternions are normalised. Throws ParseError naming file and line.
 ENGRAM_EXPORT Trajectory readTumTrajectory(const std::string& path);
 /// Writes the TUM format with full double precision (exact round trip of stamps and
-/// translations; rotations round-trip to within 1e-15).
+/// translations; rotations, which pass through a quaternion, to within 1e-14).
 ENGRAM_EXPORT void writeTumTrajectory(const Trajectory& trajectory, const std::string& path);
 
 /// KITTI format: 12 numbers per line, the row-major 3x4 matrix [R | t]. Stamps are the line
