@@ -17,3 +17,4 @@ function(engram_add_example folder executable)
 endfunction()
 
 engram_add_example(inspect engram-inspect)
+engram_add_example(loop_closure_images engram-lcd)

@@ -24,7 +24,20 @@ target_sources(engram PRIVATE
   io/text_fields.cpp
   io/trajectory_io.cpp
   io/tum_rgbd.cpp
+  # features
+  features/feature_extractor.cpp
+  # dictionary
+  dictionary/nearest_neighbor_index.cpp
+  dictionary/visual_dictionary.cpp
+  # memory
+  memory/memory.cpp
+  # loop
+  loop/bayes_filter.cpp
+  loop/likelihood.cpp
+  # eval
+  eval/loop_closure_evaluation.cpp
   # facade
+  rtabmap/options_io.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"

@@ -2,32 +2,68 @@
 #pragma once
 
 #include <cstddef>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 
 #include "engram/core/ids.hpp"
 #include "engram/core/sensor_data.hpp"
+#include "engram/dictionary/visual_dictionary.hpp"
 #include "engram/export.hpp"
+#include "engram/features/feature_extractor.hpp"
+#include "engram/loop/bayes_filter.hpp"
+#include "engram/loop/loop_closure_options.hpp"
+#include "engram/memory/memory.hpp"
 
 namespace engram {
 
-/// Options of the whole system. It composes one options struct per module (memory,
-/// dictionary, loop, registration, graph, storage) as the modules land; each module receives
-/// only its own struct.
+/// Options of the whole system: one struct per module, each module receives only its own.
+/// Registration, graph and storage options join as those modules land.
 struct ENGRAM_EXPORT RtabmapOptions {
+  features::FeatureOptions features;
+  dictionary::DictionaryOptions dictionary;
+  memory::MemoryOptions memory;
+  loop::BayesFilterOptions bayes;
+  loop::LoopClosureOptions loop;
+
   /// Empty when every sub-struct is valid, else the first violation found.
   std::optional<std::string> validate() const;
+};
+
+/// Wall time of each stage of process(), milliseconds.
+struct StageTimes {
+  double features_ms = 0.0;    ///< Keypoints, descriptors, 3D points.
+  double memory_ms = 0.0;      ///< Quantisation, new node, rehearsal, STM -> WM.
+  double likelihood_ms = 0.0;  ///< Raw and adjusted likelihood over WM.
+  double posterior_ms = 0.0;   ///< Bayes filter update.
+  double hypothesis_ms = 0.0;  ///< Hypothesis selection and loop-closure acceptance.
+  double total_ms = 0.0;       ///< The whole call.
 };
 
 /// What process() did with one frame.
 struct ProcessResult {
   /// Number of frames accepted so far, this one included.
   std::size_t frames_processed = 0;
+  /// The node standing for the frame (the node it was merged into after rehearsal).
+  NodeId node_id = kInvalidNodeId;
   /// Id of the accepted loop-closure node, kInvalidNodeId when none.
   NodeId loop_closure_id = kInvalidNodeId;
-  /// Wall time of process() for this frame, milliseconds.
-  double total_ms = 0.0;
+  /// The place with the highest posterior and the hypothesis value (1 - p(virtual place)).
+  NodeId hypothesis_id = kInvalidNodeId;
+  double hypothesis_value = 0.0;
+  /// Rehearsal merged the frame into the previous node; similarity with that node.
+  bool rehearsal_merged = false;
+  double rehearsal_similarity = 0.0;
+  /// The frame had too few words: no loop-closure detection for it.
+  bool bad_signature = false;
+  /// Sizes after the frame.
+  std::size_t working_memory_size = 0;
+  std::size_t short_term_memory_size = 0;
+  std::size_t dictionary_size = 0;
+  /// Visual words (keypoints) of the frame.
+  std::size_t words = 0;
+  StageTimes times;
 };
 
 /// Online multi-session graph SLAM with appearance-based loop closure detection and STM/WM/LTM
@@ -43,9 +79,15 @@ class ENGRAM_EXPORT Rtabmap {
   Rtabmap(Rtabmap&&) noexcept;
   Rtabmap& operator=(Rtabmap&&) noexcept;
 
-  /// Processes one frame. Throws DataError, naming the frame and the field, when
-  /// `data.validate()` fails or the frame has no image; nothing of the map changes then.
+  /// Processes one frame through the named stages (see docs/architecture.md). Throws
+  /// DataError, naming the frame and the field, when `data.validate()` fails or the frame has
+  /// no image; nothing of the map changes then. Without odometry the system runs in
+  /// appearance-only mode: a hypothesis >= H is accepted without a metric transform.
   ProcessResult process(const SensorData& data);
+
+  /// The memory (STM and WM) and the posterior of the last frame, for tools and tests.
+  const memory::Memory& memory() const;
+  const std::map<NodeId, double>& posterior() const;
 
   /// Frames accepted by process() since construction.
   std::size_t framesProcessed() const;

@@ -72,7 +72,7 @@ TEST(Rtabmap, ProcessCountsFrames) {
     const ProcessResult result = rtabmap.process(makeFrame(id));
     EXPECT_EQ(result.frames_processed, static_cast<std::size_t>(id));
     EXPECT_EQ(result.loop_closure_id, kInvalidNodeId);
-    EXPECT_GE(result.total_ms, 0.0);
+    EXPECT_GE(result.times.total_ms, 0.0);
     EXPECT_EQ(rtabmap.framesProcessed(), static_cast<std::size_t>(id));
   }
 }

@@ -1,0 +1,279 @@
+#include "engram/memory/memory.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <utility>
+
+#include "engram/core/check.hpp"
+#include "engram/core/options.hpp"
+
+namespace engram::memory {
+
+std::optional<std::string> MemoryOptions::validate() const {
+  if (stm_size <= 0) return optionViolation("MemoryOptions::stm_size", stm_size, "> 0");
+  if (!(rehearsal_similarity >= 0.0) || !std::isfinite(rehearsal_similarity)) {
+    return optionViolation("MemoryOptions::rehearsal_similarity", rehearsal_similarity, ">= 0, finite");
+  }
+  if (!(rehearsal_max_translation >= 0.0) || !std::isfinite(rehearsal_max_translation)) {
+    return optionViolation("MemoryOptions::rehearsal_max_translation", rehearsal_max_translation, ">= 0, finite");
+  }
+  if (!(rehearsal_max_rotation >= 0.0) || !std::isfinite(rehearsal_max_rotation)) {
+    return optionViolation("MemoryOptions::rehearsal_max_rotation", rehearsal_max_rotation, ">= 0, finite");
+  }
+  if (!(bad_signature_ratio >= 0.0 && bad_signature_ratio <= 1.0)) {
+    return optionViolation("MemoryOptions::bad_signature_ratio", bad_signature_ratio, "in [0, 1]");
+  }
+  return std::nullopt;
+}
+
+struct Memory::Impl {
+  Impl(const MemoryOptions& memory_options, const dictionary::DictionaryOptions& dictionary_options,
+       int expected)
+      : options(memory_options), dictionary(dictionary_options), expected_words(expected) {}
+
+  MemoryOptions options;
+  dictionary::VisualDictionary dictionary;
+  int expected_words;
+  std::map<NodeId, Node> nodes;               // every node in RAM (WM and STM)
+  std::vector<NodeId> short_term;             // oldest first
+  std::vector<NodeId> working;                // by time of entry, oldest first
+  std::set<NodeId> changed;
+  NodeId next_id = 1;
+  MapId map_id = 0;
+  std::optional<Transform> last_odometry;     // of the previous frame, for reset detection
+
+  Node makeNode(const SensorData& data, const features::ImageFeatures& features);
+  void link(NodeId from, NodeId to, LinkKind kind, const Transform& T_from_to, const Matrix6d& information);
+  void removeNode(NodeId id);
+  bool robotHasNotMoved(const Node& previous, const Node& current) const;
+  bool rehearse(Node& previous, Node& current, UpdateResult& result);
+  bool detectNewSession(const SensorData& data);
+};
+
+Memory::Memory(const MemoryOptions& options, const dictionary::DictionaryOptions& dictionary_options,
+               int expected_words) {
+  requireValid(options);
+  impl_ = std::make_unique<Impl>(options, dictionary_options, expected_words);
+}
+
+Memory::~Memory() = default;
+
+Node Memory::Impl::makeNode(const SensorData& data, const features::ImageFeatures& features) {
+  Node node;
+  node.id = next_id++;
+  node.map_id = map_id;
+  node.stamp = data.stamp;
+  node.frame_id = data.id;
+  node.keypoints = features.keypoints;
+  node.points = features.points;
+  node.words = dictionary.quantize(features.descriptors);
+  for (dictionary::WordId word : node.words) ++node.word_counts[word];
+  for (const auto& [word, count] : node.word_counts) dictionary.addReference(word, node.id, count);
+  if (data.odometry) node.odometry_pose = data.odometry->T_odom_robot;
+  // Notes section 2: too few words for a reliable likelihood.
+  node.bad = node.wordCount() < options.bad_signature_ratio * expected_words;
+  return node;
+}
+
+void Memory::Impl::link(NodeId from, NodeId to, LinkKind kind, const Transform& T_from_to,
+                        const Matrix6d& information) {
+  Link forward;
+  forward.from = from;
+  forward.to = to;
+  forward.kind = kind;
+  forward.transform = T_from_to;
+  forward.information = information;
+  nodes.at(to).links[from] = forward.inverse();
+  nodes.at(from).links[to] = std::move(forward);
+  changed.insert(from);
+  changed.insert(to);
+}
+
+void Memory::Impl::removeNode(NodeId id) {
+  Node& node = nodes.at(id);
+  for (const auto& [word, count] : node.word_counts) dictionary.removeReferences(word, id);
+  for (const auto& [other, link] : node.links) {
+    const auto found = nodes.find(other);
+    if (found != nodes.end()) {
+      found->second.links.erase(id);
+      changed.insert(other);
+    }
+  }
+  dictionary.removeUnreferenced();
+  short_term.erase(std::remove(short_term.begin(), short_term.end(), id), short_term.end());
+  working.erase(std::remove(working.begin(), working.end(), id), working.end());
+  nodes.erase(id);
+  changed.insert(id);
+}
+
+bool Memory::Impl::robotHasNotMoved(const Node& previous, const Node& current) const {
+  if (!previous.odometry_pose || !current.odometry_pose) return true;  // appearance-only mode
+  const XyzRpy delta = toXyzRpy(previous.odometry_pose->inverse() * *current.odometry_pose);
+  const double t = options.rehearsal_max_translation;
+  const double r = options.rehearsal_max_rotation;
+  return std::abs(delta.x) <= t && std::abs(delta.y) <= t && std::abs(delta.z) <= t &&
+         std::abs(delta.roll) <= r && std::abs(delta.pitch) <= r && std::abs(delta.yaw) <= r;
+}
+
+// Rehearsal (notes section 2): similar consecutive nodes gather weight. When the robot has not
+// moved the new node is merged into the previous one (returns true) which takes the weight;
+// when it moved both stay and the weight moves on to the new node.
+bool Memory::Impl::rehearse(Node& previous, Node& current, UpdateResult& result) {
+  result.rehearsal_similarity = similarity(previous.word_counts, previous.wordCount(),
+                                           current.word_counts, current.wordCount());
+  if (result.rehearsal_similarity < options.rehearsal_similarity) return false;
+  const int gathered = previous.weight + current.weight + 1;
+  if (robotHasNotMoved(previous, current)) {
+    previous.weight = gathered;
+    return true;
+  }
+  current.weight = gathered;
+  previous.weight = 0;
+  return false;
+}
+
+bool Memory::Impl::detectNewSession(const SensorData& data) {
+  if (!data.odometry) return false;
+  const Transform& pose = data.odometry->T_odom_robot;
+  const bool reset = last_odometry && !isApprox(*last_odometry, Transform::Identity(), 1e-9, 1e-9) &&
+                     isApprox(pose, Transform::Identity(), 1e-9, 1e-9);
+  last_odometry = pose;
+  return reset && !nodes.empty();
+}
+
+UpdateResult Memory::update(const SensorData& data, const features::ImageFeatures& features) {
+  Impl& memory = *impl_;
+  UpdateResult result;
+  if (memory.detectNewSession(data)) {
+    // Notes section 1: a new session; STM is flushed into WM and nothing links across maps.
+    ++memory.map_id;
+    result.new_session = true;
+    for (NodeId id : memory.short_term) {
+      memory.working.push_back(id);
+      memory.changed.insert(id);
+      result.moved_to_working_memory.push_back(id);
+    }
+    memory.short_term.clear();
+  }
+  const NodeId previous_id = memory.short_term.empty() ? kInvalidNodeId : memory.short_term.back();
+  Node node = memory.makeNode(data, features);
+  const NodeId id = node.id;
+  memory.nodes.emplace(id, std::move(node));
+  memory.short_term.push_back(id);
+  memory.changed.insert(id);
+  result.node_id = id;
+
+  if (previous_id != kInvalidNodeId) {
+    Node& previous = memory.nodes.at(previous_id);
+    Node& current = memory.nodes.at(id);
+    Transform increment = Transform::Identity();
+    Matrix6d information = Matrix6d::Identity();
+    if (previous.odometry_pose && current.odometry_pose) {
+      increment = previous.odometry_pose->inverse() * *current.odometry_pose;
+      information = data.odometry->covariance.inverse();
+    }
+    memory.link(previous_id, id, LinkKind::kNeighbor, increment, information);
+    if (memory.options.rehearsal_similarity <= 1.0 && memory.rehearse(previous, current, result)) {
+      memory.removeNode(id);
+      result.merged = true;
+      result.node_id = previous_id;
+    }
+  }
+
+  while (static_cast<int>(memory.short_term.size()) > memory.options.stm_size) {
+    const NodeId oldest = memory.short_term.front();
+    memory.short_term.erase(memory.short_term.begin());
+    memory.working.push_back(oldest);
+    memory.changed.insert(oldest);
+    result.moved_to_working_memory.push_back(oldest);
+  }
+  return result;
+}
+
+void Memory::addLoopClosure(const Link& link) {
+  Impl& memory = *impl_;
+  ENGRAM_CHECK(memory.nodes.count(link.from) && memory.nodes.count(link.to),
+               "loop closure ", link.from, " -> ", link.to, " between nodes not in memory");
+  memory.link(link.from, link.to, link.kind, link.transform, link.information);
+  // Notes section 2: the newer node takes the weight of the older one.
+  Node& newer = memory.nodes.at(std::max(link.from, link.to));
+  Node& older = memory.nodes.at(std::min(link.from, link.to));
+  newer.weight += older.weight;
+  older.weight = 0;
+}
+
+const Node* Memory::node(NodeId id) const {
+  const auto found = impl_->nodes.find(id);
+  return found == impl_->nodes.end() ? nullptr : &found->second;
+}
+
+const std::vector<NodeId>& Memory::shortTermMemory() const { return impl_->short_term; }
+
+std::vector<NodeId> Memory::workingMemory() const { return impl_->working; }
+
+bool Memory::inWorkingMemory(NodeId id) const {
+  return std::find(impl_->working.begin(), impl_->working.end(), id) != impl_->working.end();
+}
+
+std::size_t Memory::size() const { return impl_->nodes.size(); }
+
+NodeId Memory::lastNodeId() const {
+  return impl_->nodes.empty() ? kInvalidNodeId : impl_->nodes.rbegin()->first;
+}
+
+MapId Memory::currentMapId() const { return impl_->map_id; }
+
+std::map<NodeId, int> Memory::neighborhood(NodeId id, int max_depth) const {
+  std::map<NodeId, int> depths;
+  if (!impl_->nodes.count(id)) return depths;
+  // Breadth-first through neighbour links (depth + 1) and loop-closure links (same depth: the
+  // places are the same). A deque front-insertion keeps the order by depth (0-1 BFS).
+  std::deque<std::pair<NodeId, int>> queue{{id, 0}};
+  while (!queue.empty()) {
+    const auto [current, depth] = queue.front();
+    queue.pop_front();
+    const auto known = depths.find(current);
+    if (known != depths.end() && known->second <= depth) continue;
+    depths[current] = depth;
+    const auto found = impl_->nodes.find(current);
+    if (found == impl_->nodes.end()) continue;  // Outside RAM: listed, not expanded.
+    for (const auto& [other, link] : found->second.links) {
+      if (link.kind == LinkKind::kNeighbor) {
+        if (depth + 1 <= max_depth) queue.emplace_back(other, depth + 1);
+      } else {
+        queue.emplace_front(other, depth);
+      }
+    }
+  }
+  return depths;
+}
+
+std::set<NodeId> Memory::takeChangedNodes() { return std::exchange(impl_->changed, {}); }
+
+double Memory::similarity(const std::map<dictionary::WordId, int>& a, int a_count,
+                          const std::map<dictionary::WordId, int>& b, int b_count) {
+  const int largest = std::max(a_count, b_count);
+  if (largest == 0) return 0.0;
+  int shared = 0;
+  auto ia = a.begin();
+  auto ib = b.begin();
+  while (ia != a.end() && ib != b.end()) {
+    if (ia->first < ib->first) {
+      ++ia;
+    } else if (ib->first < ia->first) {
+      ++ib;
+    } else {
+      shared += std::min(ia->second, ib->second);
+      ++ia;
+      ++ib;
+    }
+  }
+  return static_cast<double>(shared) / largest;
+}
+
+const dictionary::VisualDictionary& Memory::dictionary() const { return impl_->dictionary; }
+
+const MemoryOptions& Memory::options() const { return impl_->options; }
+
+}  // namespace engram::memory

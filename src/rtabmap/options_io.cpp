@@ -1,0 +1,467 @@
+#include "engram/options_io.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <type_traits>
+#include <utility>
+
+#include "../io/line_reader.hpp"
+#include "engram/core/errors.hpp"
+#include "engram/core/options.hpp"
+
+namespace engram {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Text helpers.
+
+std::string_view trim(std::string_view text) {
+  const std::string_view blanks = " \t\r\n";
+  const std::size_t first = text.find_first_not_of(blanks);
+  if (first == std::string_view::npos) return {};
+  const std::size_t last = text.find_last_not_of(blanks);
+  return text.substr(first, last - first + 1);
+}
+
+// The shortest %g text (15 to max_digits10 significant digits) that reads back as `value`.
+std::string formatDouble(double value) {
+  std::array<char, 64> buffer{};
+  for (int precision = std::numeric_limits<double>::digits10;
+       precision <= std::numeric_limits<double>::max_digits10; ++precision) {
+    std::snprintf(buffer.data(), buffer.size(), "%.*g", precision, value);
+    if (std::strtod(buffer.data(), nullptr) == value) break;
+  }
+  return buffer.data();
+}
+
+std::optional<double> parseDouble(std::string_view text) {
+  const std::string copy(trim(text));
+  if (copy.empty()) return std::nullopt;
+  char* end = nullptr;
+  const double value = std::strtod(copy.c_str(), &end);
+  if (end != copy.c_str() + copy.size() || !std::isfinite(value)) return std::nullopt;
+  return value;
+}
+
+std::optional<int> parseInteger(std::string_view text) {
+  const std::string copy(trim(text));
+  if (copy.empty()) return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const long long value = std::strtoll(copy.c_str(), &end, 10);
+  if (end != copy.c_str() + copy.size() || errno == ERANGE) return std::nullopt;
+  if (value < std::numeric_limits<int>::min() || value > std::numeric_limits<int>::max()) {
+    return std::nullopt;
+  }
+  return static_cast<int>(value);
+}
+
+// Splits at commas when there is one, else at blanks; every piece must be non-empty.
+std::optional<std::vector<std::string_view>> splitList(std::string_view text) {
+  text = trim(text);
+  if (text.empty()) return std::nullopt;
+  const bool by_comma = text.find(',') != std::string_view::npos;
+  const std::string_view separators = by_comma ? std::string_view(",") : std::string_view(" \t");
+  std::vector<std::string_view> pieces;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    std::size_t end = text.find_first_of(separators, start);
+    if (end == std::string_view::npos) end = text.size();
+    const std::string_view piece = trim(text.substr(start, end - start));
+    if (!piece.empty()) {
+      pieces.push_back(piece);
+    } else if (by_comma) {
+      return std::nullopt;  // "1,,2" or a trailing comma.
+    }
+    start = end + 1;
+  }
+  return pieces;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Codec<Value>: type name, formatting and parsing of one option type. The primary template
+// serves the enums listed in EnumValues, through their toString() (found by ADL).
+
+template <typename Enum>
+struct EnumValues;
+
+template <>
+struct EnumValues<features::FeatureType> {
+  static constexpr std::array kValues = {
+      features::FeatureType::kOrb, features::FeatureType::kGfttOrb, features::FeatureType::kSift};
+};
+
+template <>
+struct EnumValues<dictionary::NearestNeighborStrategy> {
+  static constexpr std::array kValues = {dictionary::NearestNeighborStrategy::kKdTree,
+                                        dictionary::NearestNeighborStrategy::kLsh,
+                                        dictionary::NearestNeighborStrategy::kBruteForce};
+};
+
+template <>
+struct EnumValues<loop::LikelihoodType> {
+  static constexpr std::array kValues = {loop::LikelihoodType::kTfIdf,
+                                        loop::LikelihoodType::kSimilarity};
+};
+
+template <typename Value>
+struct Codec {
+  static_assert(std::is_enum_v<Value>, "no Codec for this option type");
+  static std::string type() {
+    std::string names;
+    for (const Value value : EnumValues<Value>::kValues) {
+      if (!names.empty()) names += '|';
+      names += toString(value);
+    }
+    return names;
+  }
+  static std::string format(Value value) { return std::string(toString(value)); }
+  static std::optional<Value> parse(std::string_view text) {
+    text = trim(text);
+    for (const Value value : EnumValues<Value>::kValues) {
+      if (toString(value) == text) return value;
+    }
+    return std::nullopt;
+  }
+};
+
+template <>
+struct Codec<int> {
+  static std::string type() { return "integer"; }
+  static std::string format(int value) { return std::to_string(value); }
+  static std::optional<int> parse(std::string_view text) { return parseInteger(text); }
+};
+
+template <>
+struct Codec<double> {
+  static std::string type() { return "number"; }
+  static std::string format(double value) { return formatDouble(value); }
+  static std::optional<double> parse(std::string_view text) { return parseDouble(text); }
+};
+
+template <>
+struct Codec<bool> {
+  static std::string type() { return "true|false"; }
+  static std::string format(bool value) { return value ? "true" : "false"; }
+  static std::optional<bool> parse(std::string_view text) {
+    text = trim(text);
+    if (text == "true") return true;
+    if (text == "false") return false;
+    return std::nullopt;
+  }
+};
+
+template <>
+struct Codec<std::vector<double>> {
+  static std::string type() { return "list of numbers (comma- or space-separated)"; }
+  static std::string format(const std::vector<double>& values) {
+    std::string text;
+    for (const double value : values) {
+      if (!text.empty()) text += ',';
+      text += formatDouble(value);
+    }
+    return text;
+  }
+  static std::optional<std::vector<double>> parse(std::string_view text) {
+    const std::optional<std::vector<std::string_view>> pieces = splitList(text);
+    if (!pieces) return std::nullopt;
+    std::vector<double> values;
+    for (const std::string_view piece : *pieces) {
+      const std::optional<double> value = parseDouble(piece);
+      if (!value) return std::nullopt;
+      values.push_back(*value);
+    }
+    return values;
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+// The option table.
+
+struct OptionEntry {
+  std::string section;
+  std::string field;
+  std::string key;
+  std::string command_line_name;
+  std::string type;
+  std::string default_value;
+  std::string description;
+  std::function<std::string(const RtabmapOptions&)> get;
+  /// Parses and assigns; false (and `options` unchanged) when the text does not parse.
+  std::function<bool(RtabmapOptions&, std::string_view)> set;
+};
+
+template <typename Section, typename Value>
+OptionEntry makeEntry(const char* section, Section RtabmapOptions::*section_member,
+                      const char* field, Value Section::*field_member, const char* default_value,
+                      const char* description) {
+  OptionEntry entry;
+  entry.section = section;
+  entry.field = field;
+  entry.key = std::string(section) + "." + field;
+  entry.type = Codec<Value>::type();
+  entry.default_value = default_value;
+  entry.description = description;
+  entry.get = [section_member, field_member](const RtabmapOptions& options) {
+    return Codec<Value>::format((options.*section_member).*field_member);
+  };
+  entry.set = [section_member, field_member](RtabmapOptions& options, std::string_view text) {
+    std::optional<Value> value = Codec<Value>::parse(text);
+    if (!value) return false;
+    (options.*section_member).*field_member = std::move(*value);
+    return true;
+  };
+  return entry;
+}
+
+// Names the field once, so that keys always spell the struct members.
+#define ENGRAM_OPTION(section, field, default_value, description)                                  \
+  makeEntry(#section, &RtabmapOptions::section, #field, &decltype(RtabmapOptions::section)::field, \
+            default_value, description)
+
+std::vector<OptionEntry> featureAndDictionaryEntries() {
+  return {
+      ENGRAM_OPTION(features, type, "gftt_orb",
+                    "Detector/descriptor: ORB, GFTT corners + ORB (the reference's), or SIFT"),
+      ENGRAM_OPTION(features, max_features, "400",
+                    "Keypoints kept per image, strongest first (> 0)"),
+      ENGRAM_OPTION(features, image_scale, "1",
+                    "Images are resized by this factor before detection, (0, 1]"),
+      ENGRAM_OPTION(features, gftt_quality_level, "0.001",
+                    "GFTT: minimal corner quality relative to the best corner, (0, 1)"),
+      ENGRAM_OPTION(features, gftt_min_distance, "7",
+                    "GFTT: minimal distance between corners, pixels (>= 0)"),
+      ENGRAM_OPTION(features, orb_levels, "8", "ORB: pyramid levels (>= 1)"),
+      ENGRAM_OPTION(features, orb_scale_factor, "1.2",
+                    "ORB: scale factor between pyramid levels (> 1)"),
+      ENGRAM_OPTION(features, orb_fast_threshold, "20",
+                    "ORB: FAST threshold of the orb detector (> 0)"),
+      ENGRAM_OPTION(features, sift_contrast_threshold, "0.04", "SIFT: contrast threshold (> 0)"),
+      ENGRAM_OPTION(features, min_depth, "0", "Depth below this gives no 3D point, metres (>= 0)"),
+      ENGRAM_OPTION(features, max_depth, "0",
+                    "Depth above this gives no 3D point, metres (>= 0; 0 = no limit)"),
+      ENGRAM_OPTION(dictionary, nndr_ratio, "0.8",
+                    "Nearest-neighbour distance ratio: a descriptor joins its nearest word when "
+                    "d1 <= ratio * d2, (0, 1]"),
+      ENGRAM_OPTION(
+          dictionary, strategy, "kdtree",
+          "Nearest-word search: FLANN kd-trees, multi-probe LSH (binary only), exhaustive"),
+      ENGRAM_OPTION(dictionary, kdtree_trees, "4", "kd-tree: randomized trees (>= 1)"),
+      ENGRAM_OPTION(dictionary, kdtree_checks, "32",
+                    "kd-tree: leaves checked per query (> 0, or 0 for an exhaustive search)"),
+      ENGRAM_OPTION(dictionary, lsh_tables, "12", "LSH: hash tables (>= 1)"),
+      ENGRAM_OPTION(dictionary, lsh_key_bits, "20", "LSH: key bits (1..32)"),
+      ENGRAM_OPTION(dictionary, lsh_multi_probe_level, "2", "LSH: multi-probe level (>= 0)"),
+      ENGRAM_OPTION(dictionary, rebuild_factor, "2",
+                    "The search index is rebuilt when it has grown to this factor of its size at "
+                    "the last build (> 1)"),
+  };
+}
+
+std::vector<OptionEntry> memoryAndLoopEntries() {
+  return {
+      ENGRAM_OPTION(memory, stm_size, "10",
+                    "S: nodes kept in short-term memory, never loop-closure candidates (> 0)"),
+      ENGRAM_OPTION(memory, rehearsal_similarity, "0.45",
+                    "Y: rehearsal similarity threshold, [0, 1]; above 1 disables rehearsal"),
+      ENGRAM_OPTION(memory, rehearsal_max_translation, "0.1",
+                    "Rehearsal merges only when every |dx|, |dy|, |dz| <= this, metres (>= 0)"),
+      ENGRAM_OPTION(
+          memory, rehearsal_max_rotation, "0.1",
+          "Rehearsal merges only when every |droll|, |dpitch|, |dyaw| <= this, radians (>= 0)"),
+      ENGRAM_OPTION(memory, bad_signature_ratio, "0.25",
+                    "A node with fewer words than this fraction of max_features is bad (no "
+                    "loop-closure detection), [0, 1]"),
+      ENGRAM_OPTION(bayes, prediction_coefficients,
+                    "0.1,0.36,0.3,0.16,0.062,0.0151,0.00255,0.000324,2.5e-05,1.3e-06,4.8e-08,"
+                    "1.2e-09,1.9e-11,2.2e-13,1.7e-15,8.5e-18,2.9e-20,6.9e-23",
+                    "Transition coefficients: P(vp | place), P(self | place), then P(neighbour at "
+                    "graph depth d | place) for d = 1, 2, ... (>= 2 values, all >= 0)"),
+      ENGRAM_OPTION(
+          bayes, virtual_place_prior, "0.9",
+          "P(vp | vp): mass the virtual place keeps, the rest spread over the places, (0, 1)"),
+      ENGRAM_OPTION(loop, likelihood, "tf_idf",
+                    "Raw likelihood: TF-IDF score (the reference's) or the rehearsal similarity"),
+      ENGRAM_OPTION(
+          loop, loop_threshold, "0.11",
+          "H: a loop closure is accepted when the hypothesis value 1 - p(vp) >= H, [0, 1]"),
+      ENGRAM_OPTION(loop, loop_ratio, "0",
+                    "Ratio test: the value must also be >= loop_ratio * the previous frame's "
+                    "value, [0, 1] (0 = off)"),
+  };
+}
+
+#undef ENGRAM_OPTION
+
+// "--" + field with '_' -> '-', or "--section-field" when another section has the same field.
+void assignCommandLineNames(std::vector<OptionEntry>& entries) {
+  std::map<std::string, int> field_uses;
+  for (const OptionEntry& entry : entries) ++field_uses[entry.field];
+  for (OptionEntry& entry : entries) {
+    std::string name =
+        field_uses[entry.field] > 1 ? entry.section + "_" + entry.field : entry.field;
+    for (char& character : name) {
+      if (character == '_') character = '-';
+    }
+    entry.command_line_name = "--" + name;
+  }
+}
+
+const std::vector<OptionEntry>& optionTable() {
+  static const std::vector<OptionEntry> table = [] {
+    std::vector<OptionEntry> entries = featureAndDictionaryEntries();
+    for (OptionEntry& entry : memoryAndLoopEntries()) entries.push_back(std::move(entry));
+    assignCommandLineNames(entries);
+    return entries;
+  }();
+  return table;
+}
+
+// Deprecated and RTAB-Map-style keys -> our keys.
+constexpr std::array<std::pair<std::string_view, std::string_view>, 7> kRenamedKeys = {{
+    {"Mem/STMSize", "memory.stm_size"},
+    {"Mem/RehearsalSimilarity", "memory.rehearsal_similarity"},
+    {"Kp/BadSignRatio", "memory.bad_signature_ratio"},
+    {"Kp/MaxFeatures", "features.max_features"},
+    {"Kp/NndrRatio", "dictionary.nndr_ratio"},
+    {"Rtabmap/LoopThr", "loop.loop_threshold"},
+    {"Rtabmap/LoopRatio", "loop.loop_ratio"},
+}};
+
+const OptionEntry* findEntry(std::string_view name) {
+  for (const auto& [old_key, new_key] : kRenamedKeys) {
+    if (name == old_key) {
+      name = new_key;
+      break;
+    }
+  }
+  const std::string_view without_dashes =
+      name.substr(std::min(name.find_first_not_of('-'), name.size()));
+  for (const OptionEntry& entry : optionTable()) {
+    if (name == entry.key) return &entry;
+    if (without_dashes == std::string_view(entry.command_line_name).substr(2)) return &entry;
+  }
+  return nullptr;
+}
+
+bool isSection(std::string_view name) {
+  for (const OptionEntry& entry : optionTable()) {
+    if (entry.section == name) return true;
+  }
+  return false;
+}
+
+// One INI statement; `section` is the current [section] ("" before the first header).
+void applyIniLine(std::string_view line, const std::string& path, std::size_t line_number,
+                  std::string& section, RtabmapOptions& options) {
+  line = trim(line.substr(0, line.find_first_of("#;")));
+  if (line.empty()) return;
+  if (line.front() == '[') {
+    if (line.back() != ']') throw ParseError(path, line_number, "'[' without a closing ']'");
+    const std::string name(trim(line.substr(1, line.size() - 2)));
+    if (!isSection(name)) {
+      throw ParseError(
+          path, line_number,
+          "unknown section [" + name + "] (expected features, dictionary, memory, bayes or loop)");
+    }
+    section = name;
+    return;
+  }
+  const std::size_t equals = line.find('=');
+  if (equals == std::string_view::npos) {
+    throw ParseError(path, line_number,
+                     "expected 'name = value' or '[section]', found '" + std::string(line) + "'");
+  }
+  const std::string_view name = trim(line.substr(0, equals));
+  if (name.empty()) throw ParseError(path, line_number, "missing option name before '='");
+  const bool qualified = name.find_first_of("./") != std::string_view::npos;
+  const std::string key =
+      section.empty() || qualified ? std::string(name) : section + "." + std::string(name);
+  try {
+    setOption(options, key, trim(line.substr(equals + 1)));
+  } catch (const InvalidOptionsError& error) {
+    throw ParseError(path, line_number, error.what());
+  }
+}
+
+OptionInfo describe(const OptionEntry& entry, const RtabmapOptions& options) {
+  return OptionInfo{entry.key,  entry.command_line_name, entry.get(options), entry.description,
+                    entry.type, entry.default_value};
+}
+
+}  // namespace
+
+std::vector<OptionInfo> describeOptions(const RtabmapOptions& options) {
+  std::vector<OptionInfo> infos;
+  for (const OptionEntry& entry : optionTable()) infos.push_back(describe(entry, options));
+  return infos;
+}
+
+std::optional<OptionInfo> findOption(std::string_view name, const RtabmapOptions& options) {
+  const OptionEntry* entry = findEntry(trim(name));
+  if (entry == nullptr) return std::nullopt;
+  return describe(*entry, options);
+}
+
+void setOption(RtabmapOptions& options, std::string_view key, std::string_view value) {
+  const OptionEntry* entry = findEntry(trim(key));
+  if (entry == nullptr) {
+    throw InvalidOptionsError("unknown option '" + std::string(key) + "' (value '" +
+                              std::string(value) + "')");
+  }
+  if (!entry->set(options, value)) {
+    const std::string alias =
+        entry->key == key ? std::string() : " (given as '" + std::string(key) + "')";
+    throw InvalidOptionsError("option " + entry->key + alias + ": invalid value '" +
+                              std::string(value) + "', expected " + entry->type);
+  }
+}
+
+RtabmapOptions readOptionsIni(const std::string& path, RtabmapOptions base) {
+  io::LineReader reader(path);
+  std::string section;
+  for (std::string line; reader.next(line);) {
+    applyIniLine(line, path, reader.lineNumber(), section, base);
+  }
+  if (std::optional<std::string> error = base.validate()) {
+    throw InvalidOptionsError(path + ": " + *error);
+  }
+  return base;
+}
+
+void writeOptionsIni(const RtabmapOptions& options, const std::string& path) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw IoError(path, "cannot open for writing");
+  out << formatOptions(options);
+  out.flush();
+  if (!out) throw IoError(path, "write failed");
+}
+
+std::string formatOptions(const RtabmapOptions& options) {
+  std::ostringstream text;
+  text << "# Engram options (engram::RtabmapOptions). Read back with engram::readOptionsIni or\n"
+          "# engram-lcd --config FILE; each option can also be given as --name VALUE.\n";
+  std::string section;
+  for (const OptionEntry& entry : optionTable()) {
+    if (entry.section != section) {
+      section = entry.section;
+      text << "\n[" << section << "]\n";
+    }
+    text << "# " << entry.description << "\n#   " << entry.command_line_name << " (" << entry.type
+         << ", default " << entry.default_value << ")\n"
+         << entry.field << " = " << entry.get(options) << '\n';
+  }
+  return text.str();
+}
+
+}  // namespace engram
