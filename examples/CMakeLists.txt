@@ -18,3 +18,4 @@ endfunction()
 
 engram_add_example(inspect engram-inspect)
 engram_add_example(loop_closure_images engram-lcd)
+engram_add_example(benchmark_lcd engram-benchmark-lcd)

@@ -27,6 +27,7 @@ target_sources(engram PRIVATE
   # features
   features/feature_extractor.cpp
   # dictionary
+  dictionary/kd_forest_index.cpp
   dictionary/nearest_neighbor_index.cpp
   dictionary/visual_dictionary.cpp
   # memory

@@ -1,5 +1,7 @@
 #include "nearest_neighbor_index.hpp"
 
+#include "kd_forest_index.hpp"
+
 #include <algorithm>
 #include <bitset>
 #include <cassert>
@@ -95,8 +97,6 @@ void NearestNeighborIndex::checkRows(const cv::Mat& rows) const {
                " columns, the index holds ", format_.describe());
 }
 
-namespace {
-
 // Nearest first; equal distances by increasing id, so that results do not depend on the
 // order in which a search structure happens to visit points.
 void sortNeighbors(std::vector<Neighbor>& neighbors) {
@@ -114,25 +114,10 @@ void checkNewIds(const std::vector<WordId>& ids, const NearestNeighborIndex& ind
   }
 }
 
+namespace {
+
 // Encoders: one descriptor row written as the FLANN elements of one point
 // (`encoded_length` elements; whatever the row does not fill is zero).
-
-void copyFloats(const cv::Mat& row, float* destination, std::size_t encoded_length) {
-  const float* values = row.ptr<float>();
-  std::copy(values, values + row.cols, destination);
-  std::fill(destination + row.cols, destination + encoded_length, 0.0F);
-}
-
-// One 0/1 float per bit, so that the squared L2 distance of two points is the Hamming
-// distance of their descriptors and a kd-tree can index binary descriptors.
-void unpackBits(const cv::Mat& row, float* destination, std::size_t /*encoded_length*/) {
-  const unsigned char* bytes = row.ptr<unsigned char>();
-  for (int byte = 0; byte < row.cols; ++byte) {
-    for (int bit = 0; bit < 8; ++bit) {
-      destination[8 * byte + bit] = ((bytes[byte] >> bit) & 1U) != 0 ? 1.0F : 0.0F;
-    }
-  }
-}
 
 // FLANN's Hamming distance and LSH keys read points as 64-bit words and ignore a trailing
 // partial word: points are padded with zero bytes (which change no distance) to a multiple of
@@ -355,22 +340,13 @@ class BruteForceIndex final : public NearestNeighborIndex {
   std::map<WordId, cv::Mat> rows_;
 };
 
+// FLANN 1.9's randomized kd-trees shuffle their points with std::random_device, so their
+// approximate results change from run to run; our seeded forest implements the same
+// algorithm reproducibly.
 std::unique_ptr<NearestNeighborIndex> createKdTree(const DictionaryOptions& options,
                                                    const DescriptorFormat& format) {
-  const bool exhaustive = options.kdtree_checks == 0;
-  // FLANN's exhaustive search walks only the first tree (and complains on stderr at every
-  // query when there are more), so one tree is built then.
-  const int trees = exhaustive ? 1 : options.kdtree_trees;
-  const flann::SearchParams search_params(exhaustive ? flann::FLANN_CHECKS_UNLIMITED
-                                                     : options.kdtree_checks);
-  const std::size_t length = static_cast<std::size_t>(format.length);
-  using KdTree = FlannIndex<flann::L2<float>>;
-  if (format.binary) {
-    return std::make_unique<KdTree>(format, flann::KDTreeIndexParams(trees), search_params,
-                                    &unpackBits, 8 * length, options.rebuild_factor);
-  }
-  return std::make_unique<KdTree>(format, flann::KDTreeIndexParams(trees), search_params,
-                                  &copyFloats, length, options.rebuild_factor);
+  const int checks = format.binary ? options.kdtree_checks_binary : options.kdtree_checks;
+  return makeKdForestIndex(format, options.kdtree_trees, checks, options.rebuild_factor);
 }
 
 std::unique_ptr<NearestNeighborIndex> createLsh(const DictionaryOptions& options,

@@ -40,6 +40,14 @@ using Neighbor = std::pair<WordId, double>;
 /// the NNDR rule is applied to. Precondition: both rows have one format (checked).
 double descriptorDistance(const cv::Mat& first_row, const cv::Mat& second_row);
 
+/// Sorts nearest first, equal distances by increasing id, so that results do not depend on
+/// the order in which a search structure happens to visit points.
+void sortNeighbors(std::vector<Neighbor>& neighbors);
+
+class NearestNeighborIndex;
+/// Checks (ENGRAM_CHECK) that `ids` are > 0, distinct and not yet in `index`.
+void checkNewIds(const std::vector<WordId>& ids, const NearestNeighborIndex& index);
+
 /// Nearest-neighbour search over word descriptors, updated incrementally. Every row given to
 /// add()/knn() must be one row of the index's format (checked). Results are sorted nearest
 /// first, ties by increasing word id.
@@ -71,9 +79,9 @@ class NearestNeighborIndex {
   virtual std::size_t size() const = 0;
   virtual bool contains(WordId id) const = 0;
 
-  /// FLANN indices: the number of times a fresh FLANN index was built over the current
-  /// points, the first (lazy) build included. A rebuild happens when the points FLANN holds
-  /// (removed ones included, as FLANN keeps them until a build) reach rebuild_factor times
+  /// kd-forest and FLANN LSH: the number of times a fresh index was built over the current
+  /// points, the first (lazy) build included. A rebuild happens when the points it holds
+  /// (removed ones included, kept until a build) reach rebuild_factor times
   /// the count at the last build. Brute force never builds anything: always 0.
   virtual std::size_t rebuildCount() const = 0;
 

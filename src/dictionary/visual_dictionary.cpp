@@ -46,6 +46,10 @@ std::optional<std::string> DictionaryOptions::validate() const {
     return optionViolation("DictionaryOptions::kdtree_checks", kdtree_checks,
                            ">= 0 (0: exhaustive search)");
   }
+  if (kdtree_checks_binary < 0) {
+    return optionViolation("DictionaryOptions::kdtree_checks_binary", kdtree_checks_binary,
+                           ">= 0 (0: exhaustive search)");
+  }
   if (lsh_tables < 1) return optionViolation("DictionaryOptions::lsh_tables", lsh_tables, ">= 1");
   if (lsh_key_bits < 1 || lsh_key_bits > 32) {
     return optionViolation("DictionaryOptions::lsh_key_bits", lsh_key_bits, "in [1, 32]");

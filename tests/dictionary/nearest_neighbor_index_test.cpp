@@ -1,5 +1,5 @@
 // Tests of the private NearestNeighborIndex (src/dictionary/nearest_neighbor_index.hpp):
-// FLANN kd-tree and LSH updated incrementally against the exact brute-force search.
+// The seeded kd-forest, FLANN LSH and brute force, updated incrementally, against exact search.
 #include "nearest_neighbor_index.hpp"
 
 #include <gtest/gtest.h>
@@ -73,6 +73,7 @@ DictionaryOptions optionsFor(NearestNeighborStrategy strategy, int kdtree_checks
   DictionaryOptions options;
   options.strategy = strategy;
   options.kdtree_checks = kdtree_checks;
+  options.kdtree_checks_binary = kdtree_checks;
   return options;
 }
 
@@ -195,7 +196,7 @@ TEST_P(EveryIndex, ReturnsAtMostSizeNeighborsNearestFirst) {
     EXPECT_LE(neighbors[i - 1].second, neighbors[i].second);
     const double exact =
         descriptorDistance(rows.row(1), rows.row(static_cast<int>(neighbors[i].first / 10 - 1)));
-    EXPECT_NEAR(neighbors[i].second, exact, 1e-5 * exact);  // FLANN sums squares in float
+    EXPECT_NEAR(neighbors[i].second, exact, 1e-5 * exact);  // sums of squares in floating point
   }
   EXPECT_TRUE(index->knn(rows.row(0), 0).empty());
 }
@@ -377,7 +378,7 @@ TEST_P(RebuildRule, RebuildsWhenTheSizeDoublesAndNotBefore) {
   EXPECT_EQ(index->rebuildCount(), 1U);
   index->add(200, randomRows(rng, GetParam().format, 1));
   EXPECT_EQ(index->rebuildCount(), 2U);
-  // Removed points still count until a build drops them, as FLANN keeps them.
+  // Removed points still count until a build drops them, as the index keeps them.
   for (WordId id = 1; id <= 100; ++id) index->remove(id);
   index->addAll(idRange(201, 199), randomRows(rng, GetParam().format, 199));
   EXPECT_EQ(index->rebuildCount(), 2U);

@@ -188,7 +188,7 @@ TEST(VisualDictionary, SameInputGivesSameIds) {
   for (NearestNeighborStrategy strategy :
        {NearestNeighborStrategy::kBruteForce, NearestNeighborStrategy::kKdTree}) {
     DictionaryOptions options = optionsFor(strategy);
-    options.kdtree_checks = 0;  // exhaustive: FLANN's randomised trees give the exact answer
+    // The default, approximate search: the seeded forest gives the same trees every time.
     VisualDictionary first(options);
     VisualDictionary second(options);
     std::vector<WordId> first_image_ids;

@@ -45,6 +45,7 @@ RtabmapOptions everyFieldChanged() {
   options.dictionary.strategy = dictionary::NearestNeighborStrategy::kBruteForce;
   options.dictionary.kdtree_trees = 2;
   options.dictionary.kdtree_checks = 0;
+  options.dictionary.kdtree_checks_binary = 256;
   options.dictionary.lsh_tables = 3;
   options.dictionary.lsh_key_bits = 16;
   options.dictionary.lsh_multi_probe_level = 0;
@@ -88,7 +89,7 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
     EXPECT_FALSE(info.type.empty()) << info.key;
   }
   EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop"}));
-  EXPECT_EQ(describeOptions().size(), 29U);
+  EXPECT_EQ(describeOptions().size(), 30U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {

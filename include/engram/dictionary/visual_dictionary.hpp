@@ -23,9 +23,11 @@ using WordId = std::int64_t;
 
 /// How nearest words are searched.
 enum class NearestNeighborStrategy {
-  kKdTree,      ///< FLANN randomized kd-trees; binary descriptors are unpacked into 0/1 floats,
-                ///< so squared L2 equals the Hamming distance.
-  kLsh,         ///< FLANN multi-probe LSH on binary descriptors (Hamming); binary only.
+  kKdTree,      ///< Randomized kd-trees searched best-bin-first (FLANN's algorithm, seeded so
+                ///< results repeat run after run); binary descriptors split on single bits
+                ///< and compare by Hamming distance.
+  kLsh,         ///< FLANN multi-probe LSH on binary descriptors (Hamming); binary only. Not
+                ///< reproducible: FLANN 1.9 draws its hash functions from std::random_device.
   kBruteForce,  ///< Exhaustive search (exact; for tests and small dictionaries).
 };
 
@@ -40,10 +42,15 @@ struct ENGRAM_EXPORT DictionaryOptions {
   double nndr_ratio = 0.8;
   /// Search structure (default kKdTree).
   NearestNeighborStrategy strategy = NearestNeighborStrategy::kKdTree;
-  /// kd-tree: randomized trees (>= 1; default 4) and leaves checked per query (> 0, or 0 for
-  /// an exhaustive search; default 32).
+  /// kd-tree: randomized trees (>= 1; default 4) and descriptors checked per query for float
+  /// descriptors (> 0, or 0 for an exhaustive search; default 32, notes section 3).
   int kdtree_trees = 4;
   int kdtree_checks = 32;
+  /// kd-tree: descriptors checked per query for binary descriptors (> 0, or 0 for an
+  /// exhaustive search; default 128). A tree over single bits bounds Hamming distances weakly
+  /// (each split adds less than 1 to a bound, Muja & Lowe 2012), so best-bin-first needs more
+  /// checks than on float descriptors to find the true two nearest words the NNDR rule compares.
+  int kdtree_checks_binary = 128;
   /// LSH: hash tables (>= 1; default 12), key bits (1..32; default 20), multi-probe level
   /// (>= 0; default 2).
   int lsh_tables = 12;

@@ -1,0 +1,210 @@
+// engram-benchmark-lcd: time of Rtabmap::process() per frame, and of each of its stages,
+// against the number of nodes in the working memory. Real images, transformed per pass so that
+// each pass looks like new places (see transformForPass and README.md).
+#include <engram/core/errors.hpp>
+#include <engram/core/options.hpp>
+#include <engram/io/image_sequence.hpp>
+#include <engram/options_io.hpp>
+#include <engram/rtabmap.hpp>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace {
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Arguments {
+  std::string path;
+  int passes = 10;
+  std::size_t bucket = 100;
+  std::optional<std::string> csv_path;
+  engram::RtabmapOptions options;
+};
+
+constexpr const char* kUsage =
+    "usage: engram-benchmark-lcd [options] FOLDER   (a folder of images, natural order)\n"
+    "  --passes N        passes over the images, pass k transformed (default 10)\n"
+    "  --bucket N        WM-size bucket width of the table, nodes (default 100)\n"
+    "  --csv FILE        write one row per frame to FILE\n"
+    "  --NAME VALUE      set any option of the system (see engram-lcd --print-options)\n";
+
+int parsePositive(const std::string& name, const std::string& text) {
+  char* end = nullptr;
+  const long value = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || value <= 0 || value > 1000000) {
+    throw UsageError(name + ": '" + text + "' is not a positive integer");
+  }
+  return static_cast<int>(value);
+}
+
+Arguments parseArguments(int argc, char** argv) {
+  Arguments arguments;
+  for (int index = 1; index < argc; ++index) {
+    const std::string argument = argv[index];
+    const auto value = [&]() -> std::string {
+      if (index + 1 >= argc) throw UsageError("missing value after " + argument);
+      return argv[++index];
+    };
+    if (argument == "-h" || argument == "--help") {
+      std::printf("%s", kUsage);
+      std::exit(0);
+    } else if (argument == "--passes") {
+      arguments.passes = parsePositive(argument, value());
+    } else if (argument == "--bucket") {
+      arguments.bucket = static_cast<std::size_t>(parsePositive(argument, value()));
+    } else if (argument == "--csv") {
+      arguments.csv_path = value();
+    } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
+      engram::setOption(arguments.options, argument, value());
+    } else if (argument.size() > 1 && argument[0] == '-') {
+      throw UsageError("unknown option " + argument + " (see --help)");
+    } else if (arguments.path.empty()) {
+      arguments.path = argument;
+    } else {
+      throw UsageError("more than one FOLDER: '" + arguments.path + "' and '" + argument + "'");
+    }
+  }
+  engram::requireValid(arguments.options);
+  if (arguments.path.empty()) throw UsageError("missing FOLDER");
+  return arguments;
+}
+
+// Pass k: bit 0 of k mirrors the image horizontally, bit 1 inverts its intensities
+// (255 - value), and (k / 4) % 3 picks a horizontal shear about the centre row of 0, +0.6 or
+// -0.6 (reflected borders): 12 distinct variants, pass 0 the image unchanged. ORB features are
+// rotation- and scale-invariant, so rotations and zooms would still match pass 0; these do not.
+cv::Mat transformForPass(const cv::Mat& image, int pass) {
+  cv::Mat result = image.clone();
+  constexpr std::array<double, 3> kShears = {0.0, 0.6, -0.6};
+  const double shear = kShears[static_cast<std::size_t>((pass / 4) % 3)];
+  if (shear != 0.0) {
+    const cv::Matx23d matrix(1.0, shear, -shear * 0.5 * (image.rows - 1), 0.0, 1.0, 0.0);
+    cv::warpAffine(image, result, matrix, image.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+  }
+  if (pass % 2 == 1) cv::flip(result, result, 1);
+  if ((pass / 2) % 2 == 1) cv::bitwise_not(result, result);
+  return result;
+}
+
+constexpr int kStages = 6;
+constexpr std::array<const char*, kStages> kStageNames = {"total",      "features",  "memory",
+                                                          "likelihood", "posterior", "hypothesis"};
+std::array<double, kStages> stageTimes(const engram::StageTimes& t) {
+  return {t.total_ms, t.features_ms, t.memory_ms, t.likelihood_ms, t.posterior_ms, t.hypothesis_ms};
+}
+
+struct Bucket {
+  std::size_t frames = 0;
+  std::array<double, kStages> sum{};
+  std::array<double, kStages> max{};
+  std::size_t dictionary_size = 0;  // At the bucket's last frame.
+};
+
+void printTable(const std::map<std::size_t, Bucket>& buckets, std::size_t width) {
+  std::printf("%-11s %6s", "wm nodes", "frames");
+  for (const char* name : kStageNames) std::printf(" %17s", name);
+  std::printf(" %10s\n%-18s", "dictionary", "");
+  for (int stage = 0; stage < kStages; ++stage) std::printf(" %8s %8s", "mean", "max");
+  std::printf(" %10s\n", "words");
+  for (const auto& [index, bucket] : buckets) {
+    const std::string range =
+        std::to_string(index * width) + "-" + std::to_string((index + 1) * width - 1);
+    std::printf("%-11s %6zu", range.c_str(), bucket.frames);
+    for (int stage = 0; stage < kStages; ++stage) {
+      std::printf(" %8.2f %8.2f", bucket.sum[stage] / static_cast<double>(bucket.frames),
+                  bucket.max[stage]);
+    }
+    std::printf(" %10zu\n", bucket.dictionary_size);
+  }
+}
+
+int run(const Arguments& arguments) {
+  std::vector<engram::SensorData> images;
+  const std::unique_ptr<engram::io::ImageSource> source =
+      engram::io::openImageFolder(arguments.path);
+  while (std::optional<engram::SensorData> data = source->next()) images.push_back(*data);
+  if (images.empty()) throw UsageError("no image in '" + arguments.path + "'");
+
+  std::FILE* csv = nullptr;
+  if (arguments.csv_path) {
+    csv = std::fopen(arguments.csv_path->c_str(), "w");
+    if (csv == nullptr) throw engram::IoError(*arguments.csv_path, "cannot open for writing");
+    std::fprintf(csv, "frame,pass,image,wm_size,dictionary_size,words,loop_frame");
+    for (const char* name : kStageNames) std::fprintf(csv, ",%s_ms", name);
+    std::fprintf(csv, "\n");
+  }
+
+  engram::Rtabmap rtabmap(arguments.options);
+  std::map<std::size_t, Bucket> buckets;
+  std::size_t loop_closures = 0;
+  engram::ProcessResult last;
+  for (int pass = 0; pass < arguments.passes; ++pass) {
+    for (std::size_t image = 0; image < images.size(); ++image) {
+      engram::SensorData data;
+      data.id = static_cast<std::int64_t>(rtabmap.framesProcessed() + 1);
+      data.stamp = static_cast<double>(data.id - 1);  // 1 Hz, as the samples were taken.
+      data.image = transformForPass(images[image].image, pass);
+      last = rtabmap.process(data);
+      const engram::memory::Node* loop = last.loop_closure_id == engram::kInvalidNodeId
+                                             ? nullptr
+                                             : rtabmap.memory().node(last.loop_closure_id);
+      loop_closures += loop != nullptr ? 1 : 0;
+      const std::array<double, kStages> times = stageTimes(last.times);
+      Bucket& bucket = buckets[last.working_memory_size / arguments.bucket];
+      ++bucket.frames;
+      for (int stage = 0; stage < kStages; ++stage) {
+        bucket.sum[stage] += times[stage];
+        bucket.max[stage] = std::max(bucket.max[stage], times[stage]);
+      }
+      bucket.dictionary_size = last.dictionary_size;
+      if (csv != nullptr) {
+        std::fprintf(csv, "%lld,%d,%zu,%zu,%zu,%zu,%lld", static_cast<long long>(data.id), pass,
+                     image + 1, last.working_memory_size, last.dictionary_size, last.words,
+                     static_cast<long long>(loop != nullptr ? loop->frame_id : 0));
+        for (const double time : times) std::fprintf(csv, ",%.4f", time);
+        std::fprintf(csv, "\n");
+      }
+    }
+  }
+  if (csv != nullptr && std::fclose(csv) != 0) {
+    throw engram::IoError(*arguments.csv_path, "write failed");
+  }
+  std::printf("%zu frames (%d passes x %zu images), %zu loop closures, WM %zu, dictionary %zu\n",
+              rtabmap.framesProcessed(), arguments.passes, images.size(), loop_closures,
+              last.working_memory_size, last.dictionary_size);
+  std::printf("times in ms per frame, by WM size after the frame\n");
+  printTable(buckets, arguments.bucket);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(parseArguments(argc, argv));
+  } catch (const UsageError& error) {
+    std::fprintf(stderr, "engram-benchmark-lcd: %s\n%s", error.what(), kUsage);
+    return 2;
+  } catch (const engram::InvalidOptionsError& error) {
+    std::fprintf(stderr, "engram-benchmark-lcd: invalid options: %s\n", error.what());
+    return 2;
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "engram-benchmark-lcd: %s\n", error.what());
+    return 1;
+  }
+}
