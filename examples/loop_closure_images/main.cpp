@@ -8,6 +8,8 @@
 #include <engram/options_io.hpp>
 #include <engram/rtabmap.hpp>
 
+#include "../common/realtime_allocator.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -191,6 +193,7 @@ int fail(const char* prefix, const std::exception& error, int exit_code) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  engram_examples::keepFreedMemoryForReuse();
   try {
     const Arguments arguments = parseArguments(argc, argv);
     if (arguments.print_options) {
