@@ -7,6 +7,8 @@
 #include <engram/options_io.hpp>
 #include <engram/rtabmap.hpp>
 
+#include "../common/realtime_allocator.hpp"
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -195,6 +197,7 @@ int run(const Arguments& arguments) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  engram_examples::keepFreedMemoryForReuse();
   try {
     return run(parseArguments(argc, argv));
   } catch (const UsageError& error) {

@@ -130,11 +130,11 @@ TEST(LoopClosureSamples, DefaultOptionsCloseTheLoopsWithFullPrecision) {
   const double mean_ms = total_ms / static_cast<double>(records.size());
 
   std::cout << "[ samples  ] default options: TP " << score.true_positives << ", FP "
-            << score.false_positives << " of " << score.loop_frames
-            << " loop images: precision " << 100.0 * score.precision << " %, recall "
-            << 100.0 * score.recall << " %; best recall at 100 % precision (re-decided) "
-            << 100.0 * sweep.score.recall << " % at threshold " << sweep.threshold << "; "
-            << mean_ms << " ms per frame (this build)" << std::endl;
+            << score.false_positives << " of " << score.loop_frames << " loop images: precision "
+            << 100.0 * score.precision << " %, recall " << 100.0 * score.recall
+            << " %; best recall at 100 % precision (re-decided) " << 100.0 * sweep.score.recall
+            << " % at threshold " << sweep.threshold << "; " << mean_ms
+            << " ms per frame (this build)" << std::endl;
   RecordProperty("true_positives", static_cast<int>(score.true_positives));
   RecordProperty("false_positives", static_cast<int>(score.false_positives));
   RecordProperty("recall_percent", std::to_string(100.0 * score.recall));
@@ -143,8 +143,8 @@ TEST(LoopClosureSamples, DefaultOptionsCloseTheLoopsWithFullPrecision) {
   std::string false_positives;
   for (const eval::FrameDetection& detection : detections) {
     if (detection.match && !ground_truth.isLoopClosure(detection.frame, *detection.match)) {
-      false_positives += " " + std::to_string(detection.frame + 1) + "->" +
-                         std::to_string(*detection.match + 1);
+      false_positives +=
+          " " + std::to_string(detection.frame + 1) + "->" + std::to_string(*detection.match + 1);
     }
   }
   EXPECT_EQ(score.false_positives, 0U) << "false positives (1-based frames):" << false_positives;
