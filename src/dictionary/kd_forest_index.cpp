@@ -258,7 +258,10 @@ void KdForestIndex::searchFrom(const unsigned char* query, int tree, int node, d
     const Node& inner = nodes[static_cast<std::size_t>(node)];
     const double difference = valueAt(query, inner.split_dimension) - inner.split_value;
     const int near_side = difference < 0.0 ? 0 : 1;
-    branches.push({bound + difference * difference, tree, inner.children[1 - near_side]});
+    // Every point across a bit split differs from the query on that bit, and a path never
+    // splits twice on one bit (a side holds one value of it): +1 is an exact Hamming bound.
+    const double crossing = format().binary ? 1.0 : difference * difference;
+    branches.push({bound + crossing, tree, inner.children[1 - near_side]});
     node = inner.children[near_side];
   }
   for (int point : nodes[static_cast<std::size_t>(node)].points) {
