@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <iterator>
+#include <unordered_map>
 #include <utility>
 
 #include "engram/core/check.hpp"
@@ -40,40 +42,55 @@ std::optional<std::string> BayesFilterOptions::validate() const {
 
 namespace {
 
+using Slot = std::uint32_t;
+
+// One transition of a column: its target node and the node's slot in the dense state vectors
+// (stable while the node stays in WM, so cached columns stay valid across updates).
+struct ColumnEntry {
+  NodeId node;
+  Slot slot;
+  double probability;
+};
+
 // The prediction column of one place, without its virtual-place entry (always
-// prediction_coefficients[0]), and the nodes its neighbourhood visited (sorted): the column
-// depends on their links and memory state only.
+// prediction_coefficients[0]), sorted by node, and the nodes its neighbourhood visited
+// (sorted): the column depends on their links and memory state only.
 struct PredictionColumn {
-  std::map<NodeId, double> places;
+  std::vector<ColumnEntry> places;
   std::vector<NodeId> visited;
 };
 
-bool contains(const std::set<NodeId>& set, NodeId node) {
-  return set.count(node) > 0;
+bool containsSorted(const std::vector<NodeId>& sorted_nodes, NodeId node) {
+  return std::binary_search(sorted_nodes.begin(), sorted_nodes.end(), node);
 }
 
-bool intersects(const std::vector<NodeId>& sorted_nodes, const std::set<NodeId>& nodes) {
-  if (sorted_nodes.size() < nodes.size()) {
-    return std::any_of(sorted_nodes.begin(), sorted_nodes.end(),
-                       [&nodes](NodeId node) { return contains(nodes, node); });
-  }
-  return std::any_of(nodes.begin(), nodes.end(), [&sorted_nodes](NodeId node) {
-    return std::binary_search(sorted_nodes.begin(), sorted_nodes.end(), node);
-  });
+// Both sorted; binary-search the smaller one's elements in the larger one.
+bool intersects(const std::vector<NodeId>& a, const std::vector<NodeId>& b) {
+  const std::vector<NodeId>& small = a.size() < b.size() ? a : b;
+  const std::vector<NodeId>& large = a.size() < b.size() ? b : a;
+  return std::any_of(small.begin(), small.end(),
+                     [&large](NodeId node) { return containsSorted(large, node); });
 }
 
-// Nodes in exactly one of the two sets: those that entered or left the working memory.
-std::set<NodeId> symmetricDifference(const std::set<NodeId>& a, const std::set<NodeId>& b) {
-  std::set<NodeId> difference;
-  std::set_symmetric_difference(a.begin(), a.end(), b.begin(), b.end(),
-                                std::inserter(difference, difference.end()));
-  return difference;
+// Nodes in exactly one of the two sorted WMs (those that entered or left), merged with `changed`.
+std::vector<NodeId> invalidatingNodes(const std::vector<NodeId>& old_working_memory,
+                                      const std::vector<NodeId>& new_working_memory,
+                                      const std::set<NodeId>& changed) {
+  std::vector<NodeId> difference;
+  std::set_symmetric_difference(old_working_memory.begin(), old_working_memory.end(),
+                                new_working_memory.begin(), new_working_memory.end(),
+                                std::back_inserter(difference));
+  std::vector<NodeId> invalidating;
+  invalidating.reserve(difference.size() + changed.size());
+  std::set_union(difference.begin(), difference.end(), changed.begin(), changed.end(),
+                 std::back_inserter(invalidating));
+  return invalidating;
 }
 
 // Notes section 4: P(j | i) = coefficients[d + 1] for the nodes j at graph depth d from i; the
 // mass of neighbours outside WM goes to the diagonal; the places are rescaled to sum to
-// 1 - coefficients[0].
-PredictionColumn buildColumn(NodeId place, const std::set<NodeId>& working_memory,
+// 1 - coefficients[0]. Sums run in ascending node order, as with the former std::map column.
+PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot>& slot_of,
                              const std::vector<double>& coefficients,
                              const NeighborhoodFunction& neighborhood) {
   const int max_depth = static_cast<int>(coefficients.size()) - 2;
@@ -81,24 +98,36 @@ PredictionColumn buildColumn(NodeId place, const std::set<NodeId>& working_memor
   depths[place] = 0;  // The place itself is at depth 0 even if the function omitted it.
   PredictionColumn column;
   column.visited.reserve(depths.size());
+  column.places.reserve(depths.size());
+  const Slot place_slot = slot_of.at(place);
+  double diagonal = 0.0;  // The place's own mass plus that of its neighbours outside WM.
   double place_sum = 0.0;
   for (const auto& [node, depth] : depths) {
     column.visited.push_back(node);  // std::map keys: already sorted.
     ENGRAM_CHECK(depth >= 0, "neighbourhood of ", place, " lists node ", node, " at depth ", depth);
     if (depth > max_depth) continue;  // Beyond the coefficients: no transition.
     const double probability = coefficients[static_cast<std::size_t>(depth) + 1];
-    const NodeId target = contains(working_memory, node) ? node : place;
-    column.places[target] += probability;
     place_sum += probability;
+    const auto in_working_memory = slot_of.find(node);
+    if (node == place || in_working_memory == slot_of.end()) {
+      diagonal += probability;
+    } else {
+      column.places.push_back({node, in_working_memory->second, probability});
+    }
   }
   const double place_mass = 1.0 - coefficients[0];
-  if (place_sum > 0.0) {
-    for (auto& entry : column.places) entry.second *= place_mass / place_sum;
-  } else {
+  if (!(place_sum > 0.0)) {
     // Every place coefficient is 0: keep the place mass on the diagonal (documented choice).
     column.places.clear();
-    column.places[place] = place_mass;
+    column.places.push_back({place, place_slot, place_mass});
+    return column;
   }
+  // The place is at depth 0 (<= max_depth), so it always has its diagonal entry.
+  const auto position = std::lower_bound(
+      column.places.begin(), column.places.end(), place,
+      [](const ColumnEntry& entry, NodeId node) { return entry.node < node; });
+  column.places.insert(position, {place, place_slot, diagonal});
+  for (ColumnEntry& entry : column.places) entry.probability *= place_mass / place_sum;
   return column;
 }
 
@@ -107,88 +136,127 @@ PredictionColumn buildColumn(NodeId place, const std::set<NodeId>& working_memor
 struct BayesFilter::Impl {
   BayesFilterOptions options;
   std::map<NodeId, double> posterior{{kVirtualPlaceId, 1.0}};
-  std::set<NodeId> working_memory;
-  std::map<NodeId, PredictionColumn> columns;
+  std::vector<NodeId> working_memory;             // sorted, unique
+  std::unordered_map<NodeId, Slot> slot_of;       // WM node -> slot in the state vectors
+  std::vector<NodeId> slot_owner;                 // slot -> WM node (kInvalidNodeId if free)
+  std::vector<Slot> free_slots;
+  std::unordered_map<NodeId, PredictionColumn> columns;
   std::size_t columns_rebuilt_last_update = 0;
 
-  void refreshColumns(const std::set<NodeId>& new_working_memory,
+  void assignSlots(const std::vector<NodeId>& new_working_memory);
+  void refreshColumns(const std::vector<NodeId>& new_working_memory,
                       const NeighborhoodFunction& neighborhood, const std::set<NodeId>& changed);
-  std::map<NodeId, double> priorOverWorkingMemory() const;
-  std::map<NodeId, double> predict(const std::map<NodeId, double>& prior) const;
+  std::vector<double> priorOverWorkingMemory(double& virtual_probability) const;
+  std::map<NodeId, double> predict(const std::vector<double>& prior,
+                                   double virtual_probability) const;
   void correct(const std::map<NodeId, double>& predicted,
                const std::map<NodeId, double>& likelihood);
 };
 
+// Frees the slots of the nodes that left WM and gives one to each node that entered it.
+void BayesFilter::Impl::assignSlots(const std::vector<NodeId>& new_working_memory) {
+  for (auto it = slot_of.begin(); it != slot_of.end();) {
+    if (containsSorted(new_working_memory, it->first)) {
+      ++it;
+      continue;
+    }
+    slot_owner[it->second] = kInvalidNodeId;
+    free_slots.push_back(it->second);
+    it = slot_of.erase(it);
+  }
+  for (NodeId node : new_working_memory) {
+    if (slot_of.count(node)) continue;
+    Slot slot = static_cast<Slot>(slot_owner.size());
+    if (free_slots.empty()) {
+      slot_owner.push_back(node);
+    } else {
+      slot = free_slots.back();
+      free_slots.pop_back();
+      slot_owner[slot] = node;
+    }
+    slot_of.emplace(node, slot);
+  }
+}
+
 // Column cache, notes section 4 ("rebuild only the columns whose neighbourhood changed").
 // A node entering or leaving WM changes where its mass goes (its own entry or the diagonal), so
 // the membership changes are added to `changed` here even if the caller did not list them.
-void BayesFilter::Impl::refreshColumns(const std::set<NodeId>& new_working_memory,
+// A departed node is thus invalidating, so no kept column refers to a freed slot.
+void BayesFilter::Impl::refreshColumns(const std::vector<NodeId>& new_working_memory,
                                        const NeighborhoodFunction& neighborhood,
                                        const std::set<NodeId>& changed) {
-  std::set<NodeId> invalidating = symmetricDifference(working_memory, new_working_memory);
-  invalidating.insert(changed.begin(), changed.end());
+  const std::vector<NodeId> invalidating =
+      invalidatingNodes(working_memory, new_working_memory, changed);
   working_memory = new_working_memory;
+  assignSlots(working_memory);
   columns_rebuilt_last_update = 0;
   for (auto it = columns.begin(); it != columns.end();) {
-    it = contains(working_memory, it->first) ? std::next(it) : columns.erase(it);
+    it = slot_of.count(it->first) ? std::next(it) : columns.erase(it);
   }
   const std::vector<double>& coefficients = options.prediction_coefficients;
   for (NodeId place : working_memory) {
     auto cached = columns.find(place);
-    const bool stale = cached == columns.end() || contains(invalidating, place) ||
+    const bool stale = cached == columns.end() || containsSorted(invalidating, place) ||
                        intersects(cached->second.visited, invalidating);
     if (!stale) continue;
     ENGRAM_CHECK(static_cast<bool>(neighborhood), "BayesFilter::update: empty neighborhood");
-    columns[place] = buildColumn(place, working_memory, coefficients, neighborhood);
+    columns[place] = buildColumn(place, slot_of, coefficients, neighborhood);
     ++columns_rebuilt_last_update;
   }
 }
 
-// The previous posterior over the current WM: new places start at 0; the mass of dropped
-// places is removed and the rest renormalised so that the state stays a distribution.
-std::map<NodeId, double> BayesFilter::Impl::priorOverWorkingMemory() const {
-  std::map<NodeId, double> prior;
+// The previous posterior over the current WM (parallel to working_memory; the virtual place
+// in `virtual_probability`): new places start at 0; the mass of dropped places is removed and
+// the rest renormalised so that the state stays a distribution.
+std::vector<double> BayesFilter::Impl::priorOverWorkingMemory(double& virtual_probability) const {
+  std::vector<double> prior;
+  prior.reserve(working_memory.size());
   double total = 0.0;
   for (NodeId place : working_memory) {
     auto found = posterior.find(place);
     const double probability = found == posterior.end() ? 0.0 : found->second;
-    prior.emplace(place, probability);
+    prior.push_back(probability);
     total += probability;
   }
   auto virtual_place = posterior.find(kVirtualPlaceId);
-  const double virtual_probability = virtual_place == posterior.end() ? 0.0 : virtual_place->second;
-  prior.emplace(kVirtualPlaceId, virtual_probability);
+  virtual_probability = virtual_place == posterior.end() ? 0.0 : virtual_place->second;
   total += virtual_probability;
   if (!(total > 0.0)) {
     // All the mass was on dropped places: start again from "a new place".
-    for (auto& entry : prior) entry.second = 0.0;
-    prior[kVirtualPlaceId] = 1.0;
+    std::fill(prior.begin(), prior.end(), 0.0);
+    virtual_probability = 1.0;
     return prior;
   }
-  for (auto& entry : prior) entry.second /= total;
+  for (double& probability : prior) probability /= total;
+  virtual_probability /= total;
   return prior;
 }
 
 // predicted(j) = sum_i P(j|i) p(i) + P(j|vp) p(vp); predicted(vp) = sum_i P(vp|i) p(i) +
-// P(vp|vp) p(vp). The column of vp depends on |WM| only and is applied on the fly.
-std::map<NodeId, double> BayesFilter::Impl::predict(const std::map<NodeId, double>& prior) const {
+// P(vp|vp) p(vp). The column of vp depends on |WM| only and is applied on the fly. Sources run
+// in ascending id order, so every sum has the order of the former std::map version.
+std::map<NodeId, double> BayesFilter::Impl::predict(const std::vector<double>& prior,
+                                                    double virtual_probability) const {
   const double virtual_prior = options.virtual_place_prior;
-  const double virtual_probability = prior.at(kVirtualPlaceId);
   const double spread = (1.0 - virtual_prior) / static_cast<double>(working_memory.size());
-  std::map<NodeId, double> predicted;
-  for (NodeId place : working_memory) predicted.emplace(place, spread * virtual_probability);
+  std::vector<double> by_slot(slot_owner.size(), 0.0);
+  for (NodeId place : working_memory) by_slot[slot_of.at(place)] = spread * virtual_probability;
   double to_virtual = virtual_prior * virtual_probability;
-  for (const auto& [source, probability] : prior) {
-    if (source == kVirtualPlaceId || probability == 0.0) continue;
+  for (std::size_t i = 0; i < working_memory.size(); ++i) {
+    const double probability = prior[i];
+    if (probability == 0.0) continue;
     to_virtual += options.prediction_coefficients[0] * probability;
-    for (const auto& [target, transition] : columns.at(source).places) {
-      auto found = predicted.find(target);
-      ENGRAM_CHECK(found != predicted.end(), "column of ", source, " reaches ", target,
-                   " which is not in WM");
-      found->second += transition * probability;
+    for (const ColumnEntry& entry : columns.at(working_memory[i]).places) {
+      ENGRAM_CHECK(slot_owner[entry.slot] == entry.node, "column of ", working_memory[i],
+                   " reaches ", entry.node, " which is not in WM");
+      by_slot[entry.slot] += entry.probability * probability;
     }
   }
+  std::map<NodeId, double> predicted;
   predicted.emplace(kVirtualPlaceId, to_virtual);
+  for (NodeId place : working_memory) {
+    predicted.emplace_hint(predicted.end(), place, by_slot[slot_of.at(place)]);
+  }
   return predicted;
 }
 
@@ -227,15 +295,20 @@ const std::map<NodeId, double>& BayesFilter::update(const std::vector<NodeId>& w
                                                     const std::map<NodeId, double>& likelihood,
                                                     const NeighborhoodFunction& neighborhood,
                                                     const std::set<NodeId>& changed) {
-  const std::set<NodeId> new_working_memory(working_memory.begin(), working_memory.end());
-  ENGRAM_CHECK(!contains(new_working_memory, kVirtualPlaceId),
+  std::vector<NodeId> new_working_memory = working_memory;
+  std::sort(new_working_memory.begin(), new_working_memory.end());
+  new_working_memory.erase(std::unique(new_working_memory.begin(), new_working_memory.end()),
+                           new_working_memory.end());
+  ENGRAM_CHECK(!containsSorted(new_working_memory, kVirtualPlaceId),
                "the working memory lists the virtual place id ", kVirtualPlaceId);
   impl_->refreshColumns(new_working_memory, neighborhood, changed);
   if (impl_->working_memory.empty()) {
     impl_->posterior = {{kVirtualPlaceId, 1.0}};
     return impl_->posterior;
   }
-  impl_->correct(impl_->predict(impl_->priorOverWorkingMemory()), likelihood);
+  double virtual_probability = 0.0;
+  const std::vector<double> prior = impl_->priorOverWorkingMemory(virtual_probability);
+  impl_->correct(impl_->predict(prior, virtual_probability), likelihood);
   return impl_->posterior;
 }
 
@@ -256,7 +329,9 @@ std::map<NodeId, double> BayesFilter::predictionColumn(NodeId place) const {
   }
   auto cached = impl_->columns.find(place);
   if (cached == impl_->columns.end()) return column;
-  column = cached->second.places;
+  for (const ColumnEntry& entry : cached->second.places) {
+    column.emplace_hint(column.end(), entry.node, entry.probability);
+  }
   column.emplace(kVirtualPlaceId, impl_->options.prediction_coefficients[0]);
   return column;
 }
@@ -269,6 +344,9 @@ void BayesFilter::reset() {
   impl_->posterior = {{kVirtualPlaceId, 1.0}};
   impl_->working_memory.clear();
   impl_->columns.clear();
+  impl_->slot_of.clear();
+  impl_->slot_owner.clear();
+  impl_->free_slots.clear();
   impl_->columns_rebuilt_last_update = 0;
 }
 

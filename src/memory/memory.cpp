@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <deque>
 #include <utility>
 
 #include "engram/core/check.hpp"
@@ -36,6 +35,10 @@ struct Memory::Impl {
   dictionary::VisualDictionary dictionary;
   int expected_words;
   std::map<NodeId, Node> nodes;               // every node in RAM (WM and STM)
+  std::vector<const Node*> node_by_id;        // id -> &nodes[id] or nullptr: O(1) BFS lookups
+  // id -> (other node, is a loop closure) for every link of the node: a flat copy of
+  // Node::links so that the neighbourhood BFS does not walk trees of large Link values.
+  std::vector<std::vector<std::pair<NodeId, bool>>> adjacency_by_id;
   std::vector<NodeId> short_term;             // oldest first
   std::vector<NodeId> working;                // by time of entry, oldest first
   std::set<NodeId> changed;
@@ -45,6 +48,8 @@ struct Memory::Impl {
 
   Node makeNode(const SensorData& data, const features::ImageFeatures& features);
   void link(NodeId from, NodeId to, LinkKind kind, const Transform& T_from_to, const Matrix6d& information);
+  void setAdjacent(NodeId node, NodeId other, bool loop_closure);
+  void removeAdjacent(NodeId node, NodeId other);
   void removeNode(NodeId id);
   bool robotHasNotMoved(const Node& previous, const Node& current) const;
   bool rehearse(Node& previous, Node& current, UpdateResult& result);
@@ -86,8 +91,30 @@ void Memory::Impl::link(NodeId from, NodeId to, LinkKind kind, const Transform& 
   forward.information = information;
   nodes.at(to).links[from] = forward.inverse();
   nodes.at(from).links[to] = std::move(forward);
+  const bool loop_closure = kind != LinkKind::kNeighbor;
+  setAdjacent(from, to, loop_closure);
+  setAdjacent(to, from, loop_closure);
   changed.insert(from);
   changed.insert(to);
+}
+
+// Mirrors `nodes.at(node).links[other] = ...` (a new link replaces the previous one).
+void Memory::Impl::setAdjacent(NodeId node, NodeId other, bool loop_closure) {
+  auto& adjacent = adjacency_by_id.at(static_cast<std::size_t>(node));
+  const auto found = std::find_if(adjacent.begin(), adjacent.end(),
+                                  [other](const auto& entry) { return entry.first == other; });
+  if (found != adjacent.end()) {
+    found->second = loop_closure;
+  } else {
+    adjacent.emplace_back(other, loop_closure);
+  }
+}
+
+void Memory::Impl::removeAdjacent(NodeId node, NodeId other) {
+  auto& adjacent = adjacency_by_id.at(static_cast<std::size_t>(node));
+  adjacent.erase(std::remove_if(adjacent.begin(), adjacent.end(),
+                                [other](const auto& entry) { return entry.first == other; }),
+                 adjacent.end());
 }
 
 void Memory::Impl::removeNode(NodeId id) {
@@ -97,12 +124,15 @@ void Memory::Impl::removeNode(NodeId id) {
     const auto found = nodes.find(other);
     if (found != nodes.end()) {
       found->second.links.erase(id);
+      removeAdjacent(other, id);
       changed.insert(other);
     }
   }
   dictionary.removeUnreferenced();
   short_term.erase(std::remove(short_term.begin(), short_term.end(), id), short_term.end());
   working.erase(std::remove(working.begin(), working.end(), id), working.end());
+  node_by_id[static_cast<std::size_t>(id)] = nullptr;
+  adjacency_by_id[static_cast<std::size_t>(id)].clear();
   nodes.erase(id);
   changed.insert(id);
 }
@@ -159,7 +189,10 @@ UpdateResult Memory::update(const SensorData& data, const features::ImageFeature
   const NodeId previous_id = memory.short_term.empty() ? kInvalidNodeId : memory.short_term.back();
   Node node = memory.makeNode(data, features);
   const NodeId id = node.id;
-  memory.nodes.emplace(id, std::move(node));
+  const auto inserted = memory.nodes.emplace(id, std::move(node)).first;
+  memory.node_by_id.resize(static_cast<std::size_t>(memory.next_id), nullptr);
+  memory.node_by_id[static_cast<std::size_t>(id)] = &inserted->second;
+  memory.adjacency_by_id.resize(static_cast<std::size_t>(memory.next_id));
   memory.short_term.push_back(id);
   memory.changed.insert(id);
   result.node_id = id;
@@ -224,27 +257,76 @@ NodeId Memory::lastNodeId() const {
 
 MapId Memory::currentMapId() const { return impl_->map_id; }
 
+namespace {
+
+// Depths of the nodes reached so far, indexed by node id: ids are dense (1 .. next_id - 1), so
+// a flat array replaces the per-call tree of the former 0-1 BFS.
+struct BreadthFirstState {
+  std::vector<int> depth_by_id;  // -1: not reached yet
+  std::vector<NodeId> reached;   // in order of discovery
+  bool reach(NodeId node, int depth) {
+    ENGRAM_CHECK(node > 0 && node < static_cast<NodeId>(depth_by_id.size()), "link to node ", node,
+                 " outside the id range");
+    int& known = depth_by_id[static_cast<std::size_t>(node)];
+    if (known >= 0) return false;
+    known = depth;
+    reached.push_back(node);
+    return true;
+  }
+};
+
+}  // namespace
+
+// Level-synchronous BFS: loop-closure links join nodes at the same depth (the places are the
+// same), so each level is first closed over them, then expanded through neighbour links
+// (depth + 1). Every node is thus reached first at its shortest depth, like the 0-1 BFS it
+// replaces.
 std::map<NodeId, int> Memory::neighborhood(NodeId id, int max_depth) const {
   std::map<NodeId, int> depths;
   if (!impl_->nodes.count(id)) return depths;
-  // Breadth-first through neighbour links (depth + 1) and loop-closure links (same depth: the
-  // places are the same). A deque front-insertion keeps the order by depth (0-1 BFS).
-  std::deque<std::pair<NodeId, int>> queue{{id, 0}};
-  while (!queue.empty()) {
-    const auto [current, depth] = queue.front();
-    queue.pop_front();
-    const auto known = depths.find(current);
-    if (known != depths.end() && known->second <= depth) continue;
-    depths[current] = depth;
-    const auto found = impl_->nodes.find(current);
-    if (found == impl_->nodes.end()) continue;  // Outside RAM: listed, not expanded.
-    for (const auto& [other, link] : found->second.links) {
-      if (link.kind == LinkKind::kNeighbor) {
-        if (depth + 1 <= max_depth) queue.emplace_back(other, depth + 1);
-      } else {
-        queue.emplace_front(other, depth);
+  BreadthFirstState state;
+  state.depth_by_id.assign(static_cast<std::size_t>(impl_->next_id), -1);
+  state.reach(id, 0);
+  const auto& adjacency = impl_->adjacency_by_id;
+  const auto links_of = [&adjacency](NodeId node) -> const auto& {
+    return adjacency[static_cast<std::size_t>(node)];
+  };
+  const auto in_ram = [this](NodeId node) {
+    return impl_->node_by_id[static_cast<std::size_t>(node)] != nullptr;
+  };
+  std::vector<NodeId> level;
+  std::vector<NodeId> pending{id};
+  for (int depth = 0; !pending.empty(); ++depth) {
+    level.clear();
+    while (!pending.empty()) {  // Closure over loop-closure links at this depth.
+      const NodeId current = pending.back();
+      pending.pop_back();
+      level.push_back(current);
+      for (const auto& [other, loop_closure] : links_of(current)) {
+        // Outside RAM: listed, not expanded.
+        if (loop_closure && state.reach(other, depth) && in_ram(other)) pending.push_back(other);
       }
     }
+    if (depth + 1 > max_depth) break;
+    for (NodeId current : level) {
+      for (const auto& [other, loop_closure] : links_of(current)) {
+        const bool reached = !loop_closure && state.reach(other, depth + 1);
+        if (reached && in_ram(other)) pending.push_back(other);
+      }
+    }
+  }
+  // The result in id order: scanning the id range beats sorting once many nodes are reached.
+  const std::size_t id_count = state.depth_by_id.size();
+  if (state.reached.size() * 8 < id_count) {
+    std::sort(state.reached.begin(), state.reached.end());
+  } else {
+    state.reached.clear();
+    for (std::size_t node = 1; node < id_count; ++node) {
+      if (state.depth_by_id[node] >= 0) state.reached.push_back(static_cast<NodeId>(node));
+    }
+  }
+  for (NodeId node : state.reached) {
+    depths.emplace_hint(depths.end(), node, state.depth_by_id[static_cast<std::size_t>(node)]);
   }
   return depths;
 }
