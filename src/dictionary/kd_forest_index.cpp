@@ -125,16 +125,31 @@ void KdForestIndex::chooseSplit(const std::vector<int>& points, std::size_t coun
   const std::size_t sample = std::min(count, kSplitSample);
   std::vector<double> mean(static_cast<std::size_t>(dimension_), 0.0);
   std::vector<double> variance(static_cast<std::size_t>(dimension_), 0.0);
-  for (std::size_t i = 0; i < sample; ++i) {
-    const unsigned char* row = pointData(points[i]);
-    for (int d = 0; d < dimension_; ++d) mean[static_cast<std::size_t>(d)] += valueAt(row, d);
-  }
-  for (double& value : mean) value /= static_cast<double>(sample);
-  for (std::size_t i = 0; i < sample; ++i) {
-    const unsigned char* row = pointData(points[i]);
-    for (int d = 0; d < dimension_; ++d) {
-      const double difference = valueAt(row, d) - mean[static_cast<std::size_t>(d)];
-      variance[static_cast<std::size_t>(d)] += difference * difference;
+  if (format().binary) {
+    // A bit's mean is its frequency p of ones and its variance p (1 - p): one pass of counts.
+    std::vector<int> ones(static_cast<std::size_t>(dimension_), 0);
+    for (std::size_t i = 0; i < sample; ++i) {
+      const unsigned char* row = pointData(points[i]);
+      for (std::size_t byte = 0; byte < row_bytes_; ++byte) {
+        for (int bit = 0; bit < 8; ++bit) ones[8 * byte + static_cast<std::size_t>(bit)] += (row[byte] >> bit) & 1;
+      }
+    }
+    for (std::size_t d = 0; d < ones.size(); ++d) {
+      mean[d] = static_cast<double>(ones[d]) / static_cast<double>(sample);
+      variance[d] = mean[d] * (1.0 - mean[d]);
+    }
+  } else {
+    for (std::size_t i = 0; i < sample; ++i) {
+      const unsigned char* row = pointData(points[i]);
+      for (int d = 0; d < dimension_; ++d) mean[static_cast<std::size_t>(d)] += valueAt(row, d);
+    }
+    for (double& value : mean) value /= static_cast<double>(sample);
+    for (std::size_t i = 0; i < sample; ++i) {
+      const unsigned char* row = pointData(points[i]);
+      for (int d = 0; d < dimension_; ++d) {
+        const double difference = valueAt(row, d) - mean[static_cast<std::size_t>(d)];
+        variance[static_cast<std::size_t>(d)] += difference * difference;
+      }
     }
   }
   std::vector<int> order(static_cast<std::size_t>(dimension_));
