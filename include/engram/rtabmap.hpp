@@ -49,7 +49,8 @@ struct ProcessResult {
   NodeId node_id = kInvalidNodeId;
   /// Id of the accepted loop-closure node, kInvalidNodeId when none.
   NodeId loop_closure_id = kInvalidNodeId;
-  /// The place with the highest posterior and the hypothesis value (1 - p(virtual place)).
+  /// The place with the highest posterior and the hypothesis value (1 - p(virtual place));
+  /// kInvalidNodeId and 0 when the frame had no detection (bad signature or empty WM).
   NodeId hypothesis_id = kInvalidNodeId;
   double hypothesis_value = 0.0;
   /// Rehearsal merged the frame into the previous node; similarity with that node.

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include <Eigen/Cholesky>
 #include <opencv2/core.hpp>
 
 namespace engram {
@@ -116,6 +117,10 @@ std::optional<std::string> SensorData::validate() const {
     }
     if ((odometry->covariance.diagonal().array() <= 0.0).any()) {
       return fail("odometry covariance diagonal, violated: > 0");
+    }
+    // Its inverse is the information of the neighbour link.
+    if (Eigen::LLT<Matrix6d>(odometry->covariance).info() != Eigen::Success) {
+      return fail("odometry covariance, violated: positive definite");
     }
   }
   if (ground_truth && !isValidRigid(*ground_truth)) return fail("ground_truth, violated: rigid transform");

@@ -179,6 +179,11 @@ int KdForestIndex::buildNode(Tree& tree, std::vector<int> points, std::mt19937& 
   for (int point : points) {
     sides[valueAt(pointData(point), split.split_dimension) < split.split_value ? 0 : 1].push_back(point);
   }
+  if (sides[0].empty() || sides[1].empty()) {
+    // The float mean rounded onto the smallest value (adjacent floats): no split, a leaf.
+    tree[static_cast<std::size_t>(index)].points = std::move(points);
+    return index;
+  }
   tree[static_cast<std::size_t>(index)].split_dimension = split.split_dimension;
   tree[static_cast<std::size_t>(index)].split_value = split.split_value;
   for (int side = 0; side < 2; ++side) {

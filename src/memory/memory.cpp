@@ -138,7 +138,10 @@ void Memory::Impl::removeNode(NodeId id) {
 }
 
 bool Memory::Impl::robotHasNotMoved(const Node& previous, const Node& current) const {
-  if (!previous.odometry_pose || !current.odometry_pose) return true;  // appearance-only mode
+  // Appearance-only mode: no odometry at all. With odometry on one side only the motion is
+  // unknown, and unknown is not "has not moved".
+  if (!previous.odometry_pose && !current.odometry_pose) return true;
+  if (!previous.odometry_pose || !current.odometry_pose) return false;
   const XyzRpy delta = toXyzRpy(previous.odometry_pose->inverse() * *current.odometry_pose);
   const double t = options.rehearsal_max_translation;
   const double r = options.rehearsal_max_rotation;
@@ -228,6 +231,10 @@ void Memory::addLoopClosure(const Link& link) {
   Impl& memory = *impl_;
   ENGRAM_CHECK(memory.nodes.count(link.from) && memory.nodes.count(link.to),
                "loop closure ", link.from, " -> ", link.to, " between nodes not in memory");
+  ENGRAM_CHECK(link.from != link.to, "loop closure of node ", link.from, " with itself");
+  // One link per pair of nodes: a loop closure never replaces the odometry between neighbours.
+  ENGRAM_CHECK(memory.nodes.at(link.from).links.count(link.to) == 0, "nodes ", link.from, " and ",
+               link.to, " are already linked");
   memory.link(link.from, link.to, link.kind, link.transform, link.information);
   // Notes section 2: the newer node takes the weight of the older one.
   Node& newer = memory.nodes.at(std::max(link.from, link.to));

@@ -40,8 +40,8 @@ struct Rtabmap::Impl {
   memory::UpdateResult updateMemory(const SensorData& data, const features::ImageFeatures& features,
                                     ProcessResult& result);
   std::map<NodeId, double> computeLikelihood(NodeId query, ProcessResult& result) const;
-  void updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result);
-  void selectLoopHypothesis(NodeId query, ProcessResult& result);
+  bool updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result);
+  void selectLoopHypothesis(NodeId query, bool detected, ProcessResult& result);
 
   RtabmapOptions options;
   features::FeatureExtractor extractor;
@@ -99,7 +99,8 @@ std::map<NodeId, double> Rtabmap::Impl::computeLikelihood(NodeId query, ProcessR
   return likelihood;
 }
 
-void Rtabmap::Impl::updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result) {
+// Returns false when the frame has no likelihood (bad signature, empty WM): no detection then.
+bool Rtabmap::Impl::updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result) {
   const Stopwatch stopwatch;
   if (!likelihood.empty()) {
     const loop::NeighborhoodFunction neighborhood = [this](NodeId id, int max_depth) {
@@ -108,18 +109,27 @@ void Rtabmap::Impl::updatePosterior(const std::map<NodeId, double>& likelihood, 
     filter.update(memory.workingMemory(), likelihood, neighborhood, memory.takeChangedNodes());
   }
   result.times.posterior_ms = stopwatch.elapsedMs();
+  return !likelihood.empty();
 }
 
 // Appearance-only acceptance (notes section 4): a hypothesis >= H (and passing the optional
 // ratio test) becomes a global loop-closure link; the geometric check arrives with the
 // registration module.
-void Rtabmap::Impl::selectLoopHypothesis(NodeId query, ProcessResult& result) {
+// A hypothesis already linked to the frame's node (its odometry neighbour, possible with S = 1)
+// is the previous place, not a loop closure.
+void Rtabmap::Impl::selectLoopHypothesis(NodeId query, bool detected, ProcessResult& result) {
   const Stopwatch stopwatch;
+  if (!detected) {  // The posterior is the previous frame's: no hypothesis for this one.
+    result.times.hypothesis_ms = stopwatch.elapsedMs();
+    return;
+  }
   const loop::Hypothesis hypothesis = loop::selectHypothesis(filter.posterior());
   result.hypothesis_id = hypothesis.id;
   result.hypothesis_value = hypothesis.value;
   const bool passes_ratio = hypothesis.value >= options.loop.loop_ratio * previous_hypothesis_value;
-  if (!result.bad_signature && hypothesis.id != kInvalidNodeId &&
+  const bool already_linked =
+      hypothesis.id != kInvalidNodeId && memory.node(query)->links.count(hypothesis.id) > 0;
+  if (!result.bad_signature && hypothesis.id != kInvalidNodeId && !already_linked &&
       hypothesis.value >= options.loop.loop_threshold && passes_ratio) {
     Link link;
     link.from = query;
@@ -152,8 +162,8 @@ ProcessResult Rtabmap::process(const SensorData& data) {
   const features::ImageFeatures features = system.extractFeatures(data, result);
   const memory::UpdateResult update = system.updateMemory(data, features, result);
   const std::map<NodeId, double> likelihood = system.computeLikelihood(update.node_id, result);
-  system.updatePosterior(likelihood, result);
-  system.selectLoopHypothesis(update.node_id, result);
+  const bool detected = system.updatePosterior(likelihood, result);
+  system.selectLoopHypothesis(update.node_id, detected, result);
 
   result.frames_processed = ++system.frames_processed;
   result.working_memory_size = system.memory.workingMemory().size();

@@ -202,6 +202,13 @@ TEST(SensorData, ValidateRejectsNonPositiveCovarianceDiagonal) {
   expectInvalid(data, {"odometry covariance diagonal"});
 }
 
+TEST(SensorData, ValidateRejectsASingularCovariance) {
+  SensorData data = makeFrame();
+  data.odometry = Odometry{};
+  data.odometry->covariance = Matrix6d::Constant(1e-4);  // rank 1: no information matrix
+  expectInvalid(data, {"odometry covariance", "positive definite"});
+}
+
 TEST(SensorData, ValidateRejectsBadOdometryCovariance) {
   SensorData data = makeFrame();
   data.odometry = Odometry{};

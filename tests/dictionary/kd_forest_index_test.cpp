@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
 #include <random>
 #include <vector>
@@ -140,6 +141,24 @@ TEST(KdForest, RemovedWordsAreNeverReturned) {
   for (int q = 0; q < rows.rows; ++q) {
     for (const Neighbor& neighbor : forest->knn(rows.row(q), 5)) EXPECT_GT(neighbor.first, 32);
   }
+}
+
+}  // namespace
+}  // namespace engram::dictionary
+
+namespace engram::dictionary {
+namespace {
+
+TEST(KdForest, AdjacentFloatValuesDoNotSplitForever) {
+  // Every dimension: 16 values 1.0f and one just above; the mean rounds to 1.0f, so a split at
+  // it would put every point on one side.
+  const DescriptorFormat format{false, 4};
+  cv::Mat rows(17, 4, CV_32FC1, cv::Scalar(1.0F));
+  rows.row(16).setTo(cv::Scalar(std::nextafter(1.0F, 2.0F)));
+  auto forest = makeKdForestIndex(format, 4, 32, 2.0);
+  forest->addAll(idsFrom(1, rows.rows), rows);
+  EXPECT_EQ(forest->size(), 17U);
+  EXPECT_EQ(forest->knn(rows.row(16), 1).at(0).first, 17);
 }
 
 }  // namespace

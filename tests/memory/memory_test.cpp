@@ -224,3 +224,32 @@ TEST(Memory, SameInputGivesTheSameMemory) {
 
 }  // namespace
 }  // namespace engram::memory
+
+namespace engram::memory {
+namespace {
+
+TEST(Memory, LoopClosureNeverReplacesALinkOrLinksANodeToItself) {
+  Memory memory(smallStm(1), exactDictionary(), kWordsPerImage);
+  memory.update(frame(1), featuresFrom(randomDescriptors(kWordsPerImage, 1)));
+  memory.update(frame(2), featuresFrom(randomDescriptors(kWordsPerImage, 2)));  // 1 - 2 neighbours
+  Link link;
+  link.from = 2;
+  link.to = 1;
+  link.kind = LinkKind::kGlobalLoopClosure;
+  EXPECT_THROW(memory.addLoopClosure(link), LogicError);
+  EXPECT_EQ(memory.node(2)->links.at(1).kind, LinkKind::kNeighbor);
+  link.to = 2;
+  EXPECT_THROW(memory.addLoopClosure(link), LogicError);
+}
+
+TEST(Memory, OdometryOnOneSideOnlyIsNotStandingStill) {
+  Memory memory(smallStm(10), exactDictionary(), kWordsPerImage);
+  const cv::Mat descriptors = randomDescriptors(kWordsPerImage, 7);
+  memory.update(frame(1), featuresFrom(descriptors));
+  const UpdateResult result = memory.update(frame(2, makePlanarTransform(0, 0, 0)), featuresFrom(descriptors));
+  EXPECT_FALSE(result.merged);  // similar, but the motion is unknown: the weight moves on
+  EXPECT_EQ(memory.node(2)->weight, 1);
+}
+
+}  // namespace
+}  // namespace engram::memory

@@ -95,7 +95,8 @@ class ENGRAM_EXPORT Memory {
   UpdateResult update(const SensorData& data, const features::ImageFeatures& features);
 
   /// Adds a loop-closure link between `newer` and `older` (T_newer_older in `link`) and moves
-  /// the weight: w_newer += w_older, w_older = 0. Preconditions: both nodes in memory.
+  /// the weight: w_newer += w_older, w_older = 0. Preconditions (checked): both nodes in
+  /// memory, distinct and not linked yet.
   void addLoopClosure(const Link& link);
 
   /// The node, or nullptr when it is not in RAM.
