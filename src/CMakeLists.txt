@@ -30,7 +30,16 @@ target_sources(engram PRIVATE
   dictionary/kd_forest_index.cpp
   dictionary/nearest_neighbor_index.cpp
   dictionary/visual_dictionary.cpp
+  # storage
+  storage/storage.cpp
+  storage/open_storage.cpp
+  storage/sqlite_codec.cpp
+  storage/sqlite_database.cpp
+  storage/sqlite_schema.cpp
+  storage/sqlite_storage.cpp
+  storage/async_storage.cpp
   # memory
+  memory/long_term_memory.cpp
   memory/memory.cpp
   # loop
   loop/bayes_filter.cpp

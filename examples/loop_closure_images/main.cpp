@@ -11,6 +11,7 @@
 #include "../common/realtime_allocator.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -36,6 +37,8 @@ struct Arguments {
   bool json = false;
   bool print_options = false;
   std::optional<std::string> ground_truth_path;
+  std::optional<std::string> csv_path;
+  int repeat = 1;
   engram::RtabmapOptions options;
 };
 
@@ -46,6 +49,12 @@ void printUsage() {
       "  -q                  no per-frame lines\n"
       "  --gt MATRIX         score against a ground-truth image (lcd/*_GT.bmp)\n"
       "  --json              print one JSON object with the results at the end\n"
+      "  --csv FILE          write one line per frame (times, memory sizes, decisions)\n"
+      "  --repeat N          process the sequence N times, as a robot going round a loop\n"
+      "  --db FILE           keep the map in this SQLite database (created, or continued\n"
+      "                      as a new session); without it the LTM lives in RAM\n"
+      "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
+      "  --wm-budget N       keep at most N nodes in the working memory (0: no budget)\n"
       "  --config FILE.ini   read options from an INI file (see --print-options)\n"
       "  --NAME VALUE        set any option by its command-line name (after --config)\n"
       "  --print-options     print every option with its value and exit\n");
@@ -56,6 +65,15 @@ double parseRate(const std::string& text) {
   const double rate = std::strtod(text.c_str(), &end);
   if (text.empty() || *end != '\0') throw UsageError("--rate: '" + text + "' is not a number");
   return rate;
+}
+
+int parseRepeat(const std::string& text) {
+  char* end = nullptr;
+  const long value = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || value < 1 || value > 1000000) {
+    throw UsageError("--repeat: '" + text + "' is not an integer in [1, 1000000]");
+  }
+  return static_cast<int>(value);
 }
 
 // Options are applied in order: defaults, --config, then each --NAME VALUE.
@@ -84,6 +102,14 @@ Arguments parseArguments(int argc, char** argv) {
       arguments.ground_truth_path = value();
     } else if (argument == "--config") {
       config_path = value();
+    } else if (argument == "--csv") {
+      arguments.csv_path = value();
+    } else if (argument == "--repeat") {
+      arguments.repeat = parseRepeat(value());
+    } else if (argument == "--db") {  // Short names of the options this tool is about.
+      settings.emplace_back("--database-path", value());
+    } else if (argument == "--wm-budget") {
+      settings.emplace_back("--working-memory-budget", value());
     } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
       settings.emplace_back(argument, value());
     } else if (argument.size() > 1 && argument[0] == '-') {
@@ -111,44 +137,139 @@ std::optional<std::size_t> frameOfNode(const engram::Rtabmap& rtabmap, engram::N
 
 struct RunSummary {
   std::vector<engram::eval::FrameDetection> detections;  // 0-based frames for scoring.
+  std::vector<double> times_ms;                          // process() per frame
   std::size_t loop_closures = 0;
-  double total_ms = 0.0;
-  double max_ms = 0.0;
+  std::size_t sessions = 0;
   engram::ProcessResult last;
 };
 
+// Per-frame lines of --csv: what the memory curves and the time limit are judged on.
+class CsvWriter {
+ public:
+  explicit CsvWriter(const std::optional<std::string>& path) {
+    if (!path) return;
+    file_ = std::fopen(path->c_str(), "w");
+    if (file_ == nullptr) throw engram::IoError(*path, "cannot open the CSV file for writing");
+    std::fprintf(file_,
+                 "frame,pass,node,map_id,words,wm_size,stm_size,ltm_size,dictionary_size,"
+                 "hypothesis_node,hypothesis_value,loop_closure_node,retrieved,transferred,"
+                 "features_ms,memory_ms,likelihood_ms,posterior_ms,hypothesis_ms,retrieval_ms,"
+                 "transfer_ms,storage_ms,total_ms\n");
+  }
+  ~CsvWriter() {
+    if (file_ != nullptr) std::fclose(file_);
+  }
+  CsvWriter(const CsvWriter&) = delete;
+  CsvWriter& operator=(const CsvWriter&) = delete;
+
+  void write(std::size_t frame, int pass, const engram::ProcessResult& result) {
+    if (file_ == nullptr) return;
+    const engram::StageTimes& t = result.times;
+    std::fprintf(file_, "%zu,%d,%lld,%d,%zu,%zu,%zu,%zu,%zu,%lld,%.6f,%lld,%zu,%zu,", frame, pass,
+                 static_cast<long long>(result.node_id), result.map_id, result.words,
+                 result.working_memory_size, result.short_term_memory_size,
+                 result.long_term_memory_size, result.dictionary_size,
+                 static_cast<long long>(result.hypothesis_id), result.hypothesis_value,
+                 static_cast<long long>(result.loop_closure_id), result.retrieved.size(),
+                 result.transferred.size());
+    std::fprintf(file_, "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", t.features_ms,
+                 t.memory_ms, t.likelihood_ms, t.posterior_ms, t.hypothesis_ms, t.retrieval_ms,
+                 t.transfer_ms, t.storage_ms, t.total_ms);
+  }
+
+ private:
+  std::FILE* file_ = nullptr;
+};
+
+// The sequence `repeat` times: frame ids run on across passes (pass p, image i -> p * n + i + 1).
 RunSummary run(const Arguments& arguments) {
-  const std::unique_ptr<engram::io::ImageSource> source =
-      engram::io::openImageSource(arguments.path, arguments.source);
   engram::Rtabmap rtabmap(arguments.options);
+  CsvWriter csv(arguments.csv_path);
   RunSummary summary;
-  while (const std::optional<engram::SensorData> data = source->next()) {
-    const engram::ProcessResult result = rtabmap.process(*data);
-    const std::optional<std::size_t> loop_frame = frameOfNode(rtabmap, result.loop_closure_id);
-    summary.detections.push_back({summary.detections.size(), loop_frame, result.hypothesis_value,
-                                  frameOfNode(rtabmap, result.hypothesis_id)});
-    summary.loop_closures += loop_frame ? 1 : 0;
-    summary.total_ms += result.times.total_ms;
-    summary.max_ms = std::max(summary.max_ms, result.times.total_ms);
-    summary.last = result;
-    if (!arguments.quiet) {
-      const std::string loop_text = loop_frame ? std::to_string(*loop_frame + 1) : "-";
-      std::printf(
-          "frame %4zu  node %4lld  words %4zu  wm %4zu  hyp %4lld %.4f  loop %4s  %6.1f ms\n",
-          summary.detections.size(), static_cast<long long>(result.node_id), result.words,
-          result.working_memory_size, static_cast<long long>(result.hypothesis_id),
-          result.hypothesis_value, loop_text.c_str(), result.times.total_ms);
+  for (int pass = 0; pass < arguments.repeat; ++pass) {
+    const std::unique_ptr<engram::io::ImageSource> source =
+        engram::io::openImageSource(arguments.path, arguments.source);
+    const auto first_frame = static_cast<std::int64_t>(summary.detections.size());
+    while (std::optional<engram::SensorData> data = source->next()) {
+      const std::int64_t image = data->id;
+      data->id = first_frame + image;
+      data->stamp += static_cast<double>(first_frame) / arguments.source.rate_hz;
+      const engram::ProcessResult result = rtabmap.process(*data);
+      const std::optional<std::size_t> loop_frame = frameOfNode(rtabmap, result.loop_closure_id);
+      summary.detections.push_back({summary.detections.size(), loop_frame, result.hypothesis_value,
+                                    frameOfNode(rtabmap, result.hypothesis_id)});
+      summary.loop_closures += loop_frame ? 1 : 0;
+      summary.times_ms.push_back(result.times.total_ms);
+      summary.last = result;
+      csv.write(summary.detections.size(), pass + 1, result);
+      if (!arguments.quiet) {
+        const std::string loop_text = loop_frame ? std::to_string(*loop_frame + 1) : "-";
+        std::printf(
+            "frame %4zu  node %4lld  words %4zu  wm %4zu  ltm %4zu  hyp %4lld %.4f  loop %4s  %6.1f ms\n",
+            summary.detections.size(), static_cast<long long>(result.node_id), result.words,
+            result.working_memory_size, result.long_term_memory_size,
+            static_cast<long long>(result.hypothesis_id), result.hypothesis_value,
+            loop_text.c_str(), result.times.total_ms);
+      }
     }
   }
+  rtabmap.close();
+  summary.sessions = rtabmap.storage().sessions().size();
   return summary;
 }
 
-void printJson(const RunSummary& summary, double mean_ms,
+// The ground truth of the sequence repeated `passes` times: frame i of one pass closes a loop
+// with frame i of every other pass (the same image) and with the ground-truth loops of i.
+engram::io::LoopClosureGroundTruth repeatGroundTruth(const engram::io::LoopClosureGroundTruth& once,
+                                                     int passes) {
+  if (passes == 1) return once;
+  const int n = once.matrix().rows;
+  cv::Mat matrix = cv::Mat::zeros(n * passes, n * passes, CV_8UC1);
+  for (int a = 0; a < passes; ++a) {
+    for (int b = 0; b < passes; ++b) {
+      cv::Mat block = matrix(cv::Rect(b * n, a * n, n, n));
+      once.matrix().copyTo(block);
+      if (a != b) block.diag().setTo(255);
+    }
+  }
+  return engram::io::LoopClosureGroundTruth(matrix);
+}
+
+// Nearest-rank percentile of the frame times.
+double percentile(std::vector<double> values, double fraction) {
+  if (values.empty()) return 0.0;
+  const auto rank = static_cast<std::size_t>(std::ceil(fraction * static_cast<double>(values.size())));
+  const std::size_t index = std::min(values.size() - 1, rank == 0 ? 0 : rank - 1);
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(index), values.end());
+  return values[index];
+}
+
+struct TimeSummary {
+  double mean_ms = 0.0;
+  double p50_ms = 0.0;
+  double p95_ms = 0.0;
+  double max_ms = 0.0;
+};
+
+TimeSummary summarizeTimes(const std::vector<double>& times) {
+  TimeSummary summary;
+  if (times.empty()) return summary;
+  for (double time : times) summary.mean_ms += time;
+  summary.mean_ms /= static_cast<double>(times.size());
+  summary.p50_ms = percentile(times, 0.50);
+  summary.p95_ms = percentile(times, 0.95);
+  summary.max_ms = *std::max_element(times.begin(), times.end());
+  return summary;
+}
+
+void printJson(const RunSummary& summary, const TimeSummary& times,
                const std::optional<engram::eval::PrecisionSweep>& sweep,
                const std::optional<engram::eval::LoopClosureScore>& score) {
-  std::printf("{\"frames\": %zu, \"loop_closures\": %zu, \"words\": %zu, \"wm\": %zu, ",
-              summary.detections.size(), summary.loop_closures, summary.last.dictionary_size,
-              summary.last.working_memory_size);
+  std::printf("{\"frames\": %zu, \"loop_closures\": %zu, \"words\": %zu, ",
+              summary.detections.size(), summary.loop_closures, summary.last.dictionary_size);
+  std::printf("\"map_id\": %d, \"sessions\": %zu, \"wm_size\": %zu, \"ltm_size\": %zu, ",
+              summary.last.map_id, summary.sessions, summary.last.working_memory_size,
+              summary.last.long_term_memory_size);
   if (score) {  // Scoring keys only with --gt.
     std::printf("\"loop_images\": %zu, \"tp\": %zu, \"fp\": %zu, \"precision\": %.6f, ",
                 score->loop_frames, score->true_positives, score->false_positives,
@@ -157,24 +278,29 @@ void printJson(const RunSummary& summary, double mean_ms,
                 sweep->score.recall);
     std::printf("\"threshold_at_100_precision\": %.17g, ", sweep->threshold);
   }
-  std::printf("\"mean_ms\": %.3f, \"max_ms\": %.3f}\n", mean_ms, summary.max_ms);
+  std::printf("\"mean_ms\": %.3f, \"p50_ms\": %.3f, \"p95_ms\": %.3f, \"max_ms\": %.3f}\n",
+              times.mean_ms, times.p50_ms, times.p95_ms, times.max_ms);
 }
 
 void report(const Arguments& arguments,
             const std::optional<engram::io::LoopClosureGroundTruth>& ground_truth,
             const RunSummary& summary) {
   const std::size_t frames = summary.detections.size();
-  const double mean_ms = frames == 0 ? 0.0 : summary.total_ms / static_cast<double>(frames);
+  const TimeSummary times = summarizeTimes(summary.times_ms);
   std::optional<engram::eval::LoopClosureScore> score;
   std::optional<engram::eval::PrecisionSweep> sweep;
   if (ground_truth) {
-    score = engram::eval::scoreDetections(*ground_truth, summary.detections);
-    sweep = engram::eval::bestRecallAtFullPrecision(*ground_truth, summary.detections);
+    const engram::io::LoopClosureGroundTruth repeated = repeatGroundTruth(*ground_truth, arguments.repeat);
+    score = engram::eval::scoreDetections(repeated, summary.detections);
+    sweep = engram::eval::bestRecallAtFullPrecision(repeated, summary.detections);
   }
-  if (arguments.json) return printJson(summary, mean_ms, sweep, score);
-  std::printf("%zu frames, %zu loop closures, %zu words, WM %zu, %.1f ms mean, %.1f ms max\n",
+  if (arguments.json) return printJson(summary, times, sweep, score);
+  std::printf("%zu frames, %zu loop closures, %zu words, WM %zu, LTM %zu, map %d of %zu sessions\n",
               frames, summary.loop_closures, summary.last.dictionary_size,
-              summary.last.working_memory_size, mean_ms, summary.max_ms);
+              summary.last.working_memory_size, summary.last.long_term_memory_size,
+              summary.last.map_id, summary.sessions);
+  std::printf("time per frame: %.1f ms mean, %.1f ms p50, %.1f ms p95, %.1f ms max\n", times.mean_ms,
+              times.p50_ms, times.p95_ms, times.max_ms);
   if (!score) return;
   std::printf(
       "threshold %.4g: TP %zu, FP %zu of %zu loop images: precision %.2f %%, recall %.2f %%\n",

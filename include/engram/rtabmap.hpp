@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "engram/core/ids.hpp"
 #include "engram/core/sensor_data.hpp"
@@ -15,17 +16,20 @@
 #include "engram/loop/bayes_filter.hpp"
 #include "engram/loop/loop_closure_options.hpp"
 #include "engram/memory/memory.hpp"
+#include "engram/storage/storage.hpp"
+#include "engram/storage/storage_options.hpp"
 
 namespace engram {
 
 /// Options of the whole system: one struct per module, each module receives only its own.
-/// Registration, graph and storage options join as those modules land.
+/// Registration and graph options join as those modules land.
 struct ENGRAM_EXPORT RtabmapOptions {
   features::FeatureOptions features;
   dictionary::DictionaryOptions dictionary;
   memory::MemoryOptions memory;
   loop::BayesFilterOptions bayes;
   loop::LoopClosureOptions loop;
+  storage::StorageOptions storage;
 
   /// Empty when every sub-struct is valid, else the first violation found.
   std::optional<std::string> validate() const;
@@ -38,13 +42,18 @@ struct StageTimes {
   double likelihood_ms = 0.0;  ///< Raw and adjusted likelihood over WM.
   double posterior_ms = 0.0;   ///< Bayes filter update.
   double hypothesis_ms = 0.0;  ///< Hypothesis selection and loop-closure acceptance.
+  double retrieval_ms = 0.0;   ///< Nodes brought back from LTM around the hypothesis.
+  double transfer_ms = 0.0;    ///< Nodes moved from WM to LTM.
+  double storage_ms = 0.0;     ///< The frame's batch written to (or queued for) the LTM.
   double total_ms = 0.0;       ///< The whole call.
 };
 
 /// What process() did with one frame.
 struct ProcessResult {
-  /// Number of frames accepted so far, this one included.
+  /// Number of frames accepted so far by this object, this one included.
   std::size_t frames_processed = 0;
+  /// The session the frame belongs to.
+  MapId map_id = 0;
   /// The node standing for the frame (the node it was merged into after rehearsal).
   NodeId node_id = kInvalidNodeId;
   /// Id of the accepted loop-closure node, kInvalidNodeId when none.
@@ -62,6 +71,10 @@ struct ProcessResult {
   std::size_t working_memory_size = 0;
   std::size_t short_term_memory_size = 0;
   std::size_t dictionary_size = 0;
+  std::size_t long_term_memory_size = 0;
+  /// Nodes retrieved from LTM (around the hypothesis) and transferred to LTM by this frame.
+  std::vector<NodeId> retrieved;
+  std::vector<NodeId> transferred;
   /// Visual words (keypoints) of the frame.
   std::size_t words = 0;
   StageTimes times;
@@ -70,10 +83,20 @@ struct ProcessResult {
 /// Online multi-session graph SLAM with appearance-based loop closure detection and STM/WM/LTM
 /// memory management (Labbé & Michaud, IROS 2014). Not thread-safe: call process() from one
 /// thread at a time.
+///
+/// The long-term memory is `options.storage` (a database file, or RAM) or a storage given to
+/// the constructor. A storage that already holds a map is continued: a new session whose
+/// loop closures reach the stored WM, with the dictionary, weights and Bayes posterior as they
+/// were at close().
 class ENGRAM_EXPORT Rtabmap {
  public:
-  /// Throws InvalidOptionsError when `options.validate()` fails.
+  /// Opens the LTM of `options.storage`. Throws InvalidOptionsError when `options.validate()`
+  /// fails, IoError when the database cannot be opened (see SqliteStorage).
   explicit Rtabmap(const RtabmapOptions& options = {});
+  /// Uses `ltm` as the long-term memory (any Storage; `options.storage` is ignored).
+  /// Preconditions (checked): `ltm` is not null and not read-only (read a database read-only
+  /// with SqliteStorage itself).
+  Rtabmap(const RtabmapOptions& options, std::unique_ptr<storage::Storage> ltm);
   ~Rtabmap();
   Rtabmap(const Rtabmap&) = delete;
   Rtabmap& operator=(const Rtabmap&) = delete;
@@ -84,10 +107,25 @@ class ENGRAM_EXPORT Rtabmap {
   /// DataError, naming the frame and the field, when `data.validate()` fails or the frame has
   /// no image; nothing of the map changes then. Without odometry the system runs in
   /// appearance-only mode: a hypothesis >= H is accepted without a metric transform.
+  /// Throws LogicError after close().
   ProcessResult process(const SensorData& data);
 
-  /// The memory (STM and WM) and the posterior of the last frame, for tools and tests.
+  /// Starts a new mapping session at the next frame (as an odometry reset does): new map id,
+  /// STM flushed into WM.
+  void startNewSession();
+
+  /// Writes what the next process would need to resume (posterior, last loop closure), waits
+  /// for pending writes and closes the storage. Idempotent; the destructor calls it (and logs
+  /// instead of throwing).
+  void close();
+  bool isClosed() const;
+
+  /// The memory (STM, WM, LTM) and the posterior of the last frame, for tools and tests.
   const memory::Memory& memory() const;
+  /// The long-term memory (statistics, sessions, stored nodes); readable after close() too.
+  const storage::Storage& storage() const;
+  /// The current session.
+  MapId mapId() const;
   const std::map<NodeId, double>& posterior() const;
 
   /// Frames accepted by process() since construction.
@@ -95,6 +133,8 @@ class ENGRAM_EXPORT Rtabmap {
   const RtabmapOptions& options() const;
 
  private:
+  void closeQuietly() noexcept;
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -224,6 +224,71 @@ std::size_t VisualDictionary::removeUnreferenced() {
   return removed;
 }
 
+std::size_t VisualDictionary::removeUnreferenced(const std::vector<WordId>& candidates) {
+  std::size_t removed = 0;
+  for (WordId id : candidates) {
+    const auto word = impl_->words.find(id);
+    if (word == impl_->words.end() || !word->second.references.empty()) continue;
+    impl_->index->remove(id);
+    impl_->words.erase(word);
+    ++removed;
+  }
+  return removed;
+}
+
+void VisualDictionary::restore(const std::vector<WordId>& ids, const cv::Mat& descriptors) {
+  if (ids.empty()) return;
+  const char* const where = "VisualDictionary::restore";
+  ENGRAM_CHECK(static_cast<std::size_t>(descriptors.rows) == ids.size(), where, ": ", ids.size(),
+               " ids for ", descriptors.rows, " descriptor rows");
+  impl_->requireFormat(formatOf(descriptors, where), where);
+  requireFinite(descriptors, where);
+  for (WordId id : ids) {
+    ENGRAM_CHECK(id > 0 && !impl_->words.count(id), where, ": word ", id,
+                 " is invalid or already in the dictionary");
+  }
+  std::vector<int> rows(ids.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) rows[i] = static_cast<int>(i);
+  impl_->commitNewWords(descriptors, ids, rows);
+  reserveIdsUpTo(*std::max_element(ids.begin(), ids.end()));
+}
+
+std::vector<WordId> VisualDictionary::reactivate(const std::vector<WordId>& ids,
+                                                 const cv::Mat& descriptors) {
+  if (ids.empty()) return {};
+  const char* const where = "VisualDictionary::reactivate";
+  ENGRAM_CHECK(static_cast<std::size_t>(descriptors.rows) == ids.size(), where, ": ", ids.size(),
+               " ids for ", descriptors.rows, " descriptor rows");
+  impl_->requireFormat(formatOf(descriptors, where), where);
+  requireFinite(descriptors, where);
+  std::vector<WordId> result(ids.size());
+  std::vector<WordId> restored_ids;
+  std::vector<int> restored_rows;
+  // All matched against the index before any returning word joins it, so the result does
+  // not depend on the order of `ids`.
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    ENGRAM_CHECK(ids[i] > 0 && !impl_->words.count(ids[i]), where, ": word ", ids[i],
+                 " is invalid or already in the dictionary");
+    const std::vector<Neighbor> nearest = impl_->index->knn(descriptors.row(static_cast<int>(i)), 2);
+    if (nearest.size() == 2 && nearest[0].second <= impl_->options.nndr_ratio * nearest[1].second) {
+      result[i] = nearest[0].first;
+    } else {
+      result[i] = ids[i];
+      restored_ids.push_back(ids[i]);
+      restored_rows.push_back(static_cast<int>(i));
+    }
+  }
+  impl_->commitNewWords(descriptors, restored_ids, restored_rows);
+  reserveIdsUpTo(*std::max_element(ids.begin(), ids.end()));
+  return result;
+}
+
+void VisualDictionary::reserveIdsUpTo(WordId used) {
+  impl_->next_word_id = std::max(impl_->next_word_id, used + 1);
+}
+
+WordId VisualDictionary::nextWordId() const { return impl_->next_word_id; }
+
 const WordReferences& VisualDictionary::references(WordId word) const {
   static const WordReferences kNoReferences;
   const auto found = impl_->words.find(word);

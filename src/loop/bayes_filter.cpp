@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "engram/core/check.hpp"
+#include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
 
 namespace engram::loop {
@@ -348,6 +349,21 @@ void BayesFilter::reset() {
   impl_->slot_owner.clear();
   impl_->free_slots.clear();
   impl_->columns_rebuilt_last_update = 0;
+}
+
+void BayesFilter::restore(const std::map<NodeId, double>& posterior) {
+  double total = 0.0;
+  for (const auto& [node, probability] : posterior) {
+    if (!std::isfinite(probability) || probability < 0.0) {
+      throw DataError("BayesFilter::restore: posterior of node " + std::to_string(node) + " = " +
+                      std::to_string(probability) + ", violated: finite and >= 0");
+    }
+    total += probability;
+  }
+  reset();
+  if (!(total > 0.0)) return;
+  impl_->posterior.clear();
+  for (const auto& [node, probability] : posterior) impl_->posterior.emplace(node, probability / total);
 }
 
 // Notes section 4: hypothesis id = argmax over places, value = 1 - p(vp).

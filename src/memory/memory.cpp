@@ -6,6 +6,7 @@
 
 #include "engram/core/check.hpp"
 #include "engram/core/options.hpp"
+#include "memory_impl.hpp"
 
 namespace engram::memory {
 
@@ -23,43 +24,39 @@ std::optional<std::string> MemoryOptions::validate() const {
   if (!(bad_signature_ratio >= 0.0 && bad_signature_ratio <= 1.0)) {
     return optionViolation("MemoryOptions::bad_signature_ratio", bad_signature_ratio, "in [0, 1]");
   }
+  if (!(time_limit_ms >= 0.0) || !std::isfinite(time_limit_ms)) {
+    return optionViolation("MemoryOptions::time_limit_ms", time_limit_ms, ">= 0 (0: off), finite");
+  }
+  if (working_memory_budget < 0) {
+    return optionViolation("MemoryOptions::working_memory_budget", working_memory_budget,
+                           ">= 0 (0: no budget)");
+  }
+  if (max_retrieved < 0) return optionViolation("MemoryOptions::max_retrieved", max_retrieved, ">= 0");
+  if (retrieval_max_depth < 1) {
+    return optionViolation("MemoryOptions::retrieval_max_depth", retrieval_max_depth, ">= 1");
+  }
+  if (!(recent_wm_ratio >= 0.0 && recent_wm_ratio <= 1.0)) {
+    return optionViolation("MemoryOptions::recent_wm_ratio", recent_wm_ratio, "in [0, 1]");
+  }
   return std::nullopt;
 }
 
-struct Memory::Impl {
-  Impl(const MemoryOptions& memory_options, const dictionary::DictionaryOptions& dictionary_options,
-       int expected)
-      : options(memory_options), dictionary(dictionary_options), expected_words(expected) {}
-
-  MemoryOptions options;
-  dictionary::VisualDictionary dictionary;
-  int expected_words;
-  std::map<NodeId, Node> nodes;               // every node in RAM (WM and STM)
-  std::vector<const Node*> node_by_id;        // id -> &nodes[id] or nullptr: O(1) BFS lookups
-  // id -> (other node, is a loop closure) for every link of the node: a flat copy of
-  // Node::links so that the neighbourhood BFS does not walk trees of large Link values.
-  std::vector<std::vector<std::pair<NodeId, bool>>> adjacency_by_id;
-  std::vector<NodeId> short_term;             // oldest first
-  std::vector<NodeId> working;                // by time of entry, oldest first
-  std::set<NodeId> changed;
-  NodeId next_id = 1;
-  MapId map_id = 0;
-  std::optional<Transform> last_odometry;     // of the previous frame, for reset detection
-
-  Node makeNode(const SensorData& data, const features::ImageFeatures& features);
-  void link(NodeId from, NodeId to, LinkKind kind, const Transform& T_from_to, const Matrix6d& information);
-  void setAdjacent(NodeId node, NodeId other, bool loop_closure);
-  void removeAdjacent(NodeId node, NodeId other);
-  void removeNode(NodeId id);
-  bool robotHasNotMoved(const Node& previous, const Node& current) const;
-  bool rehearse(Node& previous, Node& current, UpdateResult& result);
-  bool detectNewSession(const SensorData& data);
-};
+Memory::Impl::Impl(const MemoryOptions& memory_options,
+                   const dictionary::DictionaryOptions& dictionary_options, int expected,
+                   storage::Storage* ltm)
+    : options(memory_options), dictionary(dictionary_options), expected_words(expected),
+      owned_storage(ltm ? nullptr : std::make_unique<storage::InMemoryStorage>()),
+      storage(ltm ? ltm : owned_storage.get()) {}
 
 Memory::Memory(const MemoryOptions& options, const dictionary::DictionaryOptions& dictionary_options,
-               int expected_words) {
+               int expected_words, storage::Storage* ltm) {
   requireValid(options);
-  impl_ = std::make_unique<Impl>(options, dictionary_options, expected_words);
+  impl_ = std::make_unique<Impl>(options, dictionary_options, expected_words, ltm);
+  if (impl_->storage->nodeCount() > 0) {
+    impl_->resume();
+  } else {
+    impl_->startSession();
+  }
 }
 
 Memory::~Memory() = default;
@@ -72,7 +69,12 @@ Node Memory::Impl::makeNode(const SensorData& data, const features::ImageFeature
   node.frame_id = data.id;
   node.keypoints = features.keypoints;
   node.points = features.points;
+  node.descriptors = features.descriptors;
+  const dictionary::WordId first_new_word = dictionary.nextWordId();
   node.words = dictionary.quantize(features.descriptors);
+  for (dictionary::WordId word = first_new_word; word < dictionary.nextWordId(); ++word) {
+    journal.unsaved_words.insert(word);
+  }
   for (dictionary::WordId word : node.words) ++node.word_counts[word];
   for (const auto& [word, count] : node.word_counts) dictionary.addReference(word, node.id, count);
   if (data.odometry) node.odometry_pose = data.odometry->T_odom_robot;
@@ -81,21 +83,55 @@ Node Memory::Impl::makeNode(const SensorData& data, const features::ImageFeature
   return node;
 }
 
-void Memory::Impl::link(NodeId from, NodeId to, LinkKind kind, const Transform& T_from_to,
-                        const Matrix6d& information) {
-  Link forward;
-  forward.from = from;
-  forward.to = to;
-  forward.kind = kind;
-  forward.transform = T_from_to;
-  forward.information = information;
-  nodes.at(to).links[from] = forward.inverse();
-  nodes.at(from).links[to] = std::move(forward);
-  const bool loop_closure = kind != LinkKind::kNeighbor;
-  setAdjacent(from, to, loop_closure);
-  setAdjacent(to, from, loop_closure);
-  changed.insert(from);
-  changed.insert(to);
+// A new link between two nodes in RAM, written with the next commit.
+void Memory::Impl::link(const Link& link) {
+  nodes.at(link.to).links[link.from] = link.inverse();
+  nodes.at(link.from).links[link.to] = link;
+  const bool loop_closure = link.kind != LinkKind::kNeighbor;
+  setAdjacent(link.from, link.to, loop_closure);
+  setAdjacent(link.to, link.from, loop_closure);
+  changed.insert(link.from);
+  changed.insert(link.to);
+  journal.batch.new_links.push_back(link);
+}
+
+// Makes `node` reachable by id (nodes, node_by_id, adjacency from its links).
+void Memory::Impl::insertNode(Node node) {
+  const NodeId id = node.id;
+  const auto inserted = nodes.emplace(id, std::move(node)).first;
+  if (node_by_id.size() <= static_cast<std::size_t>(id)) {
+    node_by_id.resize(static_cast<std::size_t>(id) + 1, nullptr);
+    adjacency_by_id.resize(static_cast<std::size_t>(id) + 1);
+  }
+  node_by_id[static_cast<std::size_t>(id)] = &inserted->second;
+  auto& adjacent = adjacency_by_id[static_cast<std::size_t>(id)];
+  adjacent.clear();
+  for (const auto& [other, link] : inserted->second.links) {
+    adjacent.emplace_back(other, link.kind != LinkKind::kNeighbor);
+  }
+  changed.insert(id);
+}
+
+void Memory::Impl::enterWorkingMemory(NodeId id) {
+  working.push_back(id);
+  nodes.at(id).wm_order = next_wm_order++;
+  changed.insert(id);
+  journal.dirty.insert(id);
+}
+
+void Memory::Impl::flushShortTermMemory(std::vector<NodeId>* moved) {
+  for (NodeId id : short_term) {
+    enterWorkingMemory(id);
+    if (moved) moved->push_back(id);
+  }
+  short_term.clear();
+}
+
+// Notes section 1: a new session; STM is flushed into WM and nothing links across maps.
+void Memory::Impl::startSession() {
+  journal.start_session = true;
+  session_has_nodes = false;
+  last_odometry.reset();
 }
 
 // Mirrors `nodes.at(node).links[other] = ...` (a new link replaces the previous one).
@@ -117,9 +153,15 @@ void Memory::Impl::removeAdjacent(NodeId node, NodeId other) {
                  adjacent.end());
 }
 
+// Deletes a node that was never written (rehearsal merged it into the previous one).
 void Memory::Impl::removeNode(NodeId id) {
   Node& node = nodes.at(id);
-  for (const auto& [word, count] : node.word_counts) dictionary.removeReferences(word, id);
+  std::vector<dictionary::WordId> words;
+  words.reserve(node.word_counts.size());
+  for (const auto& [word, count] : node.word_counts) {
+    dictionary.removeReferences(word, id);
+    words.push_back(word);
+  }
   for (const auto& [other, link] : node.links) {
     const auto found = nodes.find(other);
     if (found != nodes.end()) {
@@ -128,7 +170,18 @@ void Memory::Impl::removeNode(NodeId id) {
       changed.insert(other);
     }
   }
-  dictionary.removeUnreferenced();
+  dictionary.removeUnreferenced(words);
+  for (dictionary::WordId word : words) {
+    if (!dictionary.contains(word)) journal.unsaved_words.erase(word);
+  }
+  auto& links = journal.batch.new_links;
+  links.erase(std::remove_if(links.begin(), links.end(),
+                             [id](const Link& link) { return link.from == id || link.to == id; }),
+              links.end());
+  journal.new_nodes.erase(id);
+  journal.sensor_data.erase(id);
+  journal.dirty.erase(id);
+  --stored_nodes;
   short_term.erase(std::remove(short_term.begin(), short_term.end(), id), short_term.end());
   working.erase(std::remove(working.begin(), working.end(), id), working.end());
   node_by_id[static_cast<std::size_t>(id)] = nullptr;
@@ -179,49 +232,51 @@ UpdateResult Memory::update(const SensorData& data, const features::ImageFeature
   Impl& memory = *impl_;
   UpdateResult result;
   if (memory.detectNewSession(data)) {
-    // Notes section 1: a new session; STM is flushed into WM and nothing links across maps.
     ++memory.map_id;
+    memory.startSession();
+    memory.flushShortTermMemory(&result.moved_to_working_memory);
+    memory.last_odometry = data.odometry->T_odom_robot;
     result.new_session = true;
-    for (NodeId id : memory.short_term) {
-      memory.working.push_back(id);
-      memory.changed.insert(id);
-      result.moved_to_working_memory.push_back(id);
-    }
-    memory.short_term.clear();
   }
   const NodeId previous_id = memory.short_term.empty() ? kInvalidNodeId : memory.short_term.back();
   Node node = memory.makeNode(data, features);
   const NodeId id = node.id;
-  const auto inserted = memory.nodes.emplace(id, std::move(node)).first;
-  memory.node_by_id.resize(static_cast<std::size_t>(memory.next_id), nullptr);
-  memory.node_by_id[static_cast<std::size_t>(id)] = &inserted->second;
-  memory.adjacency_by_id.resize(static_cast<std::size_t>(memory.next_id));
+  memory.insertNode(std::move(node));
   memory.short_term.push_back(id);
-  memory.changed.insert(id);
+  memory.journal.new_nodes.insert(id);
+  memory.journal.sensor_data.emplace(id, data);
+  memory.session_has_nodes = true;
+  ++memory.stored_nodes;
   result.node_id = id;
 
   if (previous_id != kInvalidNodeId) {
     Node& previous = memory.nodes.at(previous_id);
     Node& current = memory.nodes.at(id);
-    Transform increment = Transform::Identity();
-    Matrix6d information = Matrix6d::Identity();
+    Link neighbor;
+    neighbor.from = previous_id;
+    neighbor.to = id;
+    neighbor.kind = LinkKind::kNeighbor;
     if (previous.odometry_pose && current.odometry_pose) {
-      increment = previous.odometry_pose->inverse() * *current.odometry_pose;
-      information = data.odometry->covariance.inverse();
+      neighbor.transform = previous.odometry_pose->inverse() * *current.odometry_pose;
+      neighbor.information = data.odometry->covariance.inverse();
     }
-    memory.link(previous_id, id, LinkKind::kNeighbor, increment, information);
-    if (memory.options.rehearsal_similarity <= 1.0 && memory.rehearse(previous, current, result)) {
-      memory.removeNode(id);
-      result.merged = true;
-      result.node_id = previous_id;
+    memory.link(neighbor);
+    if (memory.options.rehearsal_similarity <= 1.0) {
+      const int previous_weight = previous.weight;
+      if (memory.rehearse(previous, current, result)) {
+        memory.removeNode(id);
+        result.merged = true;
+        result.node_id = previous_id;
+      }
+      if (previous.weight != previous_weight) memory.journal.dirty.insert(previous_id);
     }
   }
+  if (!result.merged) ++memory.added_this_frame;
 
   while (static_cast<int>(memory.short_term.size()) > memory.options.stm_size) {
     const NodeId oldest = memory.short_term.front();
     memory.short_term.erase(memory.short_term.begin());
-    memory.working.push_back(oldest);
-    memory.changed.insert(oldest);
+    memory.enterWorkingMemory(oldest);
     result.moved_to_working_memory.push_back(oldest);
   }
   return result;
@@ -235,13 +290,32 @@ void Memory::addLoopClosure(const Link& link) {
   // One link per pair of nodes: a loop closure never replaces the odometry between neighbours.
   ENGRAM_CHECK(memory.nodes.at(link.from).links.count(link.to) == 0, "nodes ", link.from, " and ",
                link.to, " are already linked");
-  memory.link(link.from, link.to, link.kind, link.transform, link.information);
+  memory.link(link);
   // Notes section 2: the newer node takes the weight of the older one.
   Node& newer = memory.nodes.at(std::max(link.from, link.to));
   Node& older = memory.nodes.at(std::min(link.from, link.to));
   newer.weight += older.weight;
   older.weight = 0;
+  memory.journal.dirty.insert(newer.id);
+  memory.journal.dirty.insert(older.id);
+  memory.last_loop_closure_id = older.id;
 }
+
+void Memory::startNewSession() {
+  Impl& memory = *impl_;
+  if (!memory.session_has_nodes) return;  // The current session is still empty.
+  ++memory.map_id;
+  memory.startSession();
+  memory.flushShortTermMemory(nullptr);
+}
+
+bool Memory::resumed() const { return impl_->resumed; }
+
+std::size_t Memory::longTermMemorySize() const { return impl_->stored_nodes - impl_->nodes.size(); }
+
+NodeId Memory::lastLoopClosureId() const { return impl_->last_loop_closure_id; }
+
+const storage::Storage& Memory::storage() const { return *impl_->storage; }
 
 const Node* Memory::node(NodeId id) const {
   const auto found = impl_->nodes.find(id);

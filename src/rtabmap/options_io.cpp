@@ -150,6 +150,13 @@ struct Codec<double> {
 };
 
 template <>
+struct Codec<std::string> {
+  static std::string type() { return "text"; }
+  static std::string format(const std::string& value) { return value; }
+  static std::optional<std::string> parse(std::string_view text) { return std::string(trim(text)); }
+};
+
+template <>
 struct Codec<bool> {
   static std::string type() { return "true|false"; }
   static std::string format(bool value) { return value ? "true" : "false"; }
@@ -224,6 +231,31 @@ OptionEntry makeEntry(const char* section, Section RtabmapOptions::*section_memb
   return entry;
 }
 
+// An option of a struct nested in a section (storage.sqlite.image_format is "storage.image_format").
+template <typename Section, typename Nested, typename Value>
+OptionEntry makeNestedEntry(const char* section, Section RtabmapOptions::*section_member,
+                            Nested Section::*nested_member, const char* field,
+                            Value Nested::*field_member, const char* default_value,
+                            const char* description) {
+  OptionEntry entry;
+  entry.section = section;
+  entry.field = field;
+  entry.key = std::string(section) + "." + field;
+  entry.type = Codec<Value>::type();
+  entry.default_value = default_value;
+  entry.description = description;
+  entry.get = [=](const RtabmapOptions& options) {
+    return Codec<Value>::format((options.*section_member).*nested_member.*field_member);
+  };
+  entry.set = [=](RtabmapOptions& options, std::string_view text) {
+    std::optional<Value> value = Codec<Value>::parse(text);
+    if (!value) return false;
+    (options.*section_member).*nested_member.*field_member = std::move(*value);
+    return true;
+  };
+  return entry;
+}
+
 // Names the field once, so that keys always spell the struct members.
 #define ENGRAM_OPTION(section, field, default_value, description)                                  \
   makeEntry(#section, &RtabmapOptions::section, #field, &decltype(RtabmapOptions::section)::field, \
@@ -284,6 +316,22 @@ std::vector<OptionEntry> memoryAndLoopEntries() {
       ENGRAM_OPTION(memory, bad_signature_ratio, "0.25",
                     "A node with fewer words than this fraction of max_features is bad (no "
                     "loop-closure detection), [0, 1]"),
+      ENGRAM_OPTION(memory, time_limit_ms, "0",
+                    "T: after a frame that took longer than this (ms), nodes move from WM to LTM "
+                    "(>= 0; 0 = off; the paper's experiments use 700)"),
+      ENGRAM_OPTION(memory, working_memory_budget, "0",
+                    "After any frame, nodes move from WM to LTM until WM holds at most this many "
+                    "(>= 0; 0 = no budget)"),
+      ENGRAM_OPTION(memory, max_retrieved, "2",
+                    "Retrieval: LTM nodes brought back to WM per frame around the highest "
+                    "hypothesis (>= 0; 0 = none)"),
+      ENGRAM_OPTION(memory, retrieval_max_depth, "17",
+                    "Retrieval: graph depth searched breadth-first around the hypothesis (>= 1)"),
+      ENGRAM_OPTION(memory, recent_wm_ratio, "0.2",
+                    "WM nodes newer than the last loop-closure node are not transferred while "
+                    "they are fewer than this fraction of WM, [0, 1]"),
+      ENGRAM_OPTION(memory, keep_one_node_per_session, "true",
+                    "Never transfer the last WM node of a session (the paper's proposal)"),
       ENGRAM_OPTION(bayes, prediction_coefficients,
                     "0.1,0.36,0.3,0.16,0.062,0.0151,0.00255,0.000324,2.5e-05,1.3e-06,4.8e-08,"
                     "1.2e-09,1.9e-11,2.2e-13,1.7e-15,8.5e-18,2.9e-20,6.9e-23",
@@ -300,6 +348,26 @@ std::vector<OptionEntry> memoryAndLoopEntries() {
       ENGRAM_OPTION(loop, loop_ratio, "0",
                     "Ratio test: the value must also be >= loop_ratio * the previous frame's "
                     "value, [0, 1] (0 = off)"),
+  };
+}
+
+std::vector<OptionEntry> storageEntries() {
+  using storage::SqliteStorageOptions;
+  using storage::StorageOptions;
+  return {
+      ENGRAM_OPTION(storage, database_path, "",
+                    "SQLite database of the map, created or resumed; empty = LTM in RAM only"),
+      ENGRAM_OPTION(storage, async_writes, "false",
+                    "Write each frame's batch on a background thread, done before the next read"),
+      makeNestedEntry("storage", &RtabmapOptions::storage, &StorageOptions::sqlite, "image_format",
+                      &SqliteStorageOptions::image_format, ".jpg",
+                      "Encoding of stored images: .jpg (lossy) or .png (lossless); depth is "
+                      "always lossless"),
+      makeNestedEntry("storage", &RtabmapOptions::storage, &StorageOptions::sqlite, "jpeg_quality",
+                      &SqliteStorageOptions::jpeg_quality, "90", "JPEG quality, [1, 100]"),
+      makeNestedEntry("storage", &RtabmapOptions::storage, &StorageOptions::sqlite,
+                      "verify_on_open", &SqliteStorageOptions::verify_on_open, "true",
+                      "Check an existing database's integrity when opening it (O(file size))"),
   };
 }
 
@@ -323,6 +391,7 @@ const std::vector<OptionEntry>& optionTable() {
   static const std::vector<OptionEntry> table = [] {
     std::vector<OptionEntry> entries = featureAndDictionaryEntries();
     for (OptionEntry& entry : memoryAndLoopEntries()) entries.push_back(std::move(entry));
+    for (OptionEntry& entry : storageEntries()) entries.push_back(std::move(entry));
     assignCommandLineNames(entries);
     return entries;
   }();
@@ -330,8 +399,12 @@ const std::vector<OptionEntry>& optionTable() {
 }
 
 // Deprecated and RTAB-Map-style keys -> our keys.
-constexpr std::array<std::pair<std::string_view, std::string_view>, 7> kRenamedKeys = {{
+constexpr std::array<std::pair<std::string_view, std::string_view>, 11> kRenamedKeys = {{
     {"Mem/STMSize", "memory.stm_size"},
+    {"Rtabmap/TimeThr", "memory.time_limit_ms"},
+    {"Rtabmap/MemoryThr", "memory.working_memory_budget"},
+    {"Rtabmap/MaxRetrieved", "memory.max_retrieved"},
+    {"Mem/RecentWmRatio", "memory.recent_wm_ratio"},
     {"Mem/RehearsalSimilarity", "memory.rehearsal_similarity"},
     {"Kp/BadSignRatio", "memory.bad_signature_ratio"},
     {"Kp/MaxFeatures", "features.max_features"},
@@ -374,7 +447,7 @@ void applyIniLine(std::string_view line, const std::string& path, std::size_t li
     if (!isSection(name)) {
       throw ParseError(
           path, line_number,
-          "unknown section [" + name + "] (expected features, dictionary, memory, bayes or loop)");
+          "unknown section [" + name + "] (expected features, dictionary, memory, bayes, loop or storage)");
     }
     section = name;
     return;

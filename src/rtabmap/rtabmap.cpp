@@ -3,7 +3,9 @@
 #include <chrono>
 #include <utility>
 
+#include "engram/core/check.hpp"
 #include "engram/core/errors.hpp"
+#include "engram/core/log.hpp"
 #include "engram/core/options.hpp"
 #include "engram/loop/likelihood.hpp"
 
@@ -18,6 +20,14 @@ class Stopwatch {
  private:
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
+
+std::unique_ptr<storage::Storage> requireWritable(std::unique_ptr<storage::Storage> ltm) {
+  ENGRAM_CHECK(ltm != nullptr, "Rtabmap: the long-term memory is null");
+  ENGRAM_CHECK(!ltm->readOnly(), "Rtabmap: the long-term memory ", ltm->describe(),
+               " is read-only; a map needs a writable one");
+  return ltm;
+}
+
 }  // namespace
 
 std::optional<std::string> RtabmapOptions::validate() const {
@@ -25,15 +35,21 @@ std::optional<std::string> RtabmapOptions::validate() const {
   if (auto error = dictionary.validate()) return error;
   if (auto error = memory.validate()) return error;
   if (auto error = bayes.validate()) return error;
-  return loop.validate();
+  if (auto error = loop.validate()) return error;
+  return storage.validate();
 }
 
 struct Rtabmap::Impl {
-  explicit Impl(const RtabmapOptions& opts)
+  Impl(const RtabmapOptions& opts, std::unique_ptr<storage::Storage> ltm)
       : options(opts),
+        storage(requireWritable(std::move(ltm))),
         extractor(opts.features),
-        memory(opts.memory, opts.dictionary, opts.features.max_features),
-        filter(opts.bayes) {}
+        memory(opts.memory, opts.dictionary, opts.features.max_features, storage.get()),
+        filter(opts.bayes) {
+    if (memory.resumed()) resumeFilter();
+  }
+
+  void resumeFilter();
 
   // The stages of process(), in order (docs/architecture.md).
   features::ImageFeatures extractFeatures(const SensorData& data, ProcessResult& result) const;
@@ -42,14 +58,30 @@ struct Rtabmap::Impl {
   std::map<NodeId, double> computeLikelihood(NodeId query, ProcessResult& result) const;
   bool updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result);
   void selectLoopHypothesis(NodeId query, bool detected, ProcessResult& result);
+  void retrieveFromLongTermMemory(ProcessResult& result);
+  void transferToLongTermMemory(double frame_time_ms, ProcessResult& result);
+  void saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result);
 
   RtabmapOptions options;
+  std::unique_ptr<storage::Storage> storage;  // declared before memory: outlives it
   features::FeatureExtractor extractor;
   memory::Memory memory;
   loop::BayesFilter filter;
   std::size_t frames_processed = 0;
+  std::int64_t frame_index = 0;  // over the whole database, for the statistics
   double previous_hypothesis_value = 0.0;
+  bool closed = false;
 };
+
+// A reopened map continues the posterior of its last frame (notes section 7).
+void Rtabmap::Impl::resumeFilter() {
+  const std::vector<storage::FrameStatistics> statistics = storage->statistics();
+  if (!statistics.empty()) frame_index = statistics.back().frame_index;
+  if (std::optional<storage::ResumeState> state = storage->resumeState()) {
+    filter.restore(state->posterior);
+    previous_hypothesis_value = state->previous_hypothesis_value;
+  }
+}
 
 features::ImageFeatures Rtabmap::Impl::extractFeatures(const SensorData& data, ProcessResult& result) const {
   const Stopwatch stopwatch;
@@ -65,6 +97,7 @@ memory::UpdateResult Rtabmap::Impl::updateMemory(const SensorData& data,
   const Stopwatch stopwatch;
   memory::UpdateResult update = memory.update(data, features);
   result.node_id = update.node_id;
+  result.map_id = memory.currentMapId();
   result.rehearsal_merged = update.merged;
   result.rehearsal_similarity = update.rehearsal_similarity;
   result.bad_signature = memory.node(update.node_id)->bad;
@@ -142,42 +175,139 @@ void Rtabmap::Impl::selectLoopHypothesis(NodeId query, bool detected, ProcessRes
   result.times.hypothesis_ms = stopwatch.elapsedMs();
 }
 
-Rtabmap::Rtabmap(const RtabmapOptions& options) {
-  requireValid(options);
-  impl_ = std::make_unique<Impl>(options);
+// Notes section 2: the places around the highest hypothesis come back from LTM, so that the
+// next frames can recognise the neighbourhood the robot is returning to.
+void Rtabmap::Impl::retrieveFromLongTermMemory(ProcessResult& result) {
+  const Stopwatch stopwatch;
+  result.retrieved = memory.retrieve(result.hypothesis_id).retrieved;
+  result.times.retrieval_ms = stopwatch.elapsedMs();
 }
 
-Rtabmap::~Rtabmap() = default;
+// Notes section 2: the time limit T (and the WM budget) bound the next frames' work.
+void Rtabmap::Impl::transferToLongTermMemory(double frame_time_ms, ProcessResult& result) {
+  const Stopwatch stopwatch;
+  result.transferred = memory.transfer(frame_time_ms);
+  result.times.transfer_ms = stopwatch.elapsedMs();
+}
+
+// One storage batch per frame; the statistics time is the frame's up to this write.
+void Rtabmap::Impl::saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result) {
+  const Stopwatch stopwatch;
+  storage::FrameStatistics statistics;
+  statistics.frame_index = ++frame_index;
+  statistics.frame_id = data.id;
+  statistics.stamp = data.stamp;
+  statistics.node_id = result.node_id;
+  statistics.map_id = result.map_id;
+  statistics.hypothesis_id = result.hypothesis_id;
+  statistics.hypothesis_value = result.hypothesis_value;
+  statistics.loop_closure_id = result.loop_closure_id;
+  statistics.rehearsal_merged = result.rehearsal_merged;
+  statistics.wm_size = static_cast<std::int64_t>(memory.workingMemory().size());
+  statistics.stm_size = static_cast<std::int64_t>(memory.shortTermMemory().size());
+  statistics.ltm_size = static_cast<std::int64_t>(memory.longTermMemorySize());
+  statistics.dictionary_size = static_cast<std::int64_t>(memory.dictionary().size());
+  statistics.words = static_cast<std::int64_t>(result.words);
+  statistics.retrieved = static_cast<std::int64_t>(result.retrieved.size());
+  statistics.transferred = static_cast<std::int64_t>(result.transferred.size());
+  statistics.features_ms = result.times.features_ms;
+  statistics.memory_ms = result.times.memory_ms;
+  statistics.likelihood_ms = result.times.likelihood_ms;
+  statistics.posterior_ms = result.times.posterior_ms;
+  statistics.hypothesis_ms = result.times.hypothesis_ms;
+  statistics.retrieval_ms = result.times.retrieval_ms;
+  statistics.transfer_ms = result.times.transfer_ms;
+  statistics.total_ms = frame_time_ms;
+  memory.commitFrame(statistics);
+  result.times.storage_ms = stopwatch.elapsedMs();
+}
+
+Rtabmap::Rtabmap(const RtabmapOptions& options) {
+  requireValid(options);
+  impl_ = std::make_unique<Impl>(options, storage::openStorage(options.storage));
+}
+
+Rtabmap::Rtabmap(const RtabmapOptions& options, std::unique_ptr<storage::Storage> ltm) {
+  requireValid(options);
+  impl_ = std::make_unique<Impl>(options, std::move(ltm));
+}
+
+// A destructor must not throw: a failed close is logged, and what it could not write is lost.
+void Rtabmap::closeQuietly() noexcept {
+  if (!impl_) return;  // moved from
+  try {
+    close();
+  } catch (const std::exception& error) {
+    log(LogLevel::kError, std::string("Rtabmap: closing the map failed: ") + error.what());
+  }
+}
+
+Rtabmap::~Rtabmap() { closeQuietly(); }
+
 Rtabmap::Rtabmap(Rtabmap&&) noexcept = default;
-Rtabmap& Rtabmap::operator=(Rtabmap&&) noexcept = default;
+
+Rtabmap& Rtabmap::operator=(Rtabmap&& other) noexcept {
+  if (this != &other) {
+    closeQuietly();
+    impl_ = std::move(other.impl_);
+  }
+  return *this;
+}
 
 ProcessResult Rtabmap::process(const SensorData& data) {
   const Stopwatch stopwatch;
+  Impl& system = *impl_;
+  if (system.closed) throw LogicError("Rtabmap::process: the map was closed");
   if (std::optional<std::string> error = data.validate()) throw DataError(*error);
   if (data.image.empty()) {
     throw DataError("frame " + std::to_string(data.id) + ": image is empty, violated: every frame has an image");
   }
-  Impl& system = *impl_;
   ProcessResult result;
   const features::ImageFeatures features = system.extractFeatures(data, result);
   const memory::UpdateResult update = system.updateMemory(data, features, result);
   const std::map<NodeId, double> likelihood = system.computeLikelihood(update.node_id, result);
   const bool detected = system.updatePosterior(likelihood, result);
   system.selectLoopHypothesis(update.node_id, detected, result);
+  system.retrieveFromLongTermMemory(result);
+  system.transferToLongTermMemory(stopwatch.elapsedMs(), result);
+  system.saveFrame(data, stopwatch.elapsedMs(), result);
 
   result.frames_processed = ++system.frames_processed;
   result.working_memory_size = system.memory.workingMemory().size();
   result.short_term_memory_size = system.memory.shortTermMemory().size();
   result.dictionary_size = system.memory.dictionary().size();
+  result.long_term_memory_size = system.memory.longTermMemorySize();
   result.times.total_ms = stopwatch.elapsedMs();
   return result;
 }
+
+void Rtabmap::startNewSession() {
+  if (impl_->closed) throw LogicError("Rtabmap::startNewSession: the map was closed");
+  impl_->memory.startNewSession();
+}
+
+void Rtabmap::close() {
+  Impl& system = *impl_;
+  if (system.closed) return;
+  system.closed = true;
+  storage::ResumeState state;
+  state.posterior = system.filter.posterior();
+  state.last_loop_closure_id = system.memory.lastLoopClosureId();
+  state.previous_hypothesis_value = system.previous_hypothesis_value;
+  system.memory.close(state);
+}
+
+bool Rtabmap::isClosed() const { return impl_->closed; }
 
 std::size_t Rtabmap::framesProcessed() const { return impl_->frames_processed; }
 
 const RtabmapOptions& Rtabmap::options() const { return impl_->options; }
 
 const memory::Memory& Rtabmap::memory() const { return impl_->memory; }
+
+const storage::Storage& Rtabmap::storage() const { return *impl_->storage; }
+
+MapId Rtabmap::mapId() const { return impl_->memory.currentMapId(); }
 
 const std::map<NodeId, double>& Rtabmap::posterior() const { return impl_->filter.posterior(); }
 

@@ -55,6 +55,17 @@ RtabmapOptions everyFieldChanged() {
   options.memory.rehearsal_max_translation = 1e-300;
   options.memory.rehearsal_max_rotation = 0.4487989505128276;  // pi / 7
   options.memory.bad_signature_ratio = 0.0;
+  options.memory.time_limit_ms = 700.0;
+  options.memory.working_memory_budget = 500;
+  options.memory.max_retrieved = 5;
+  options.memory.retrieval_max_depth = 3;
+  options.memory.recent_wm_ratio = 0.125;
+  options.memory.keep_one_node_per_session = false;
+  options.storage.database_path = "/tmp/a map with spaces.db";
+  options.storage.async_writes = true;
+  options.storage.sqlite.image_format = ".png";
+  options.storage.sqlite.jpeg_quality = 75;
+  options.storage.sqlite.verify_on_open = false;
   options.bayes.prediction_coefficients = {0.2, 0.5, 1.0 / 3.0};
   options.bayes.virtual_place_prior = 0.85;
   options.loop.likelihood = loop::LikelihoodType::kSimilarity;
@@ -88,8 +99,9 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
     EXPECT_FALSE(info.description.empty()) << info.key;
     EXPECT_FALSE(info.type.empty()) << info.key;
   }
-  EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop"}));
-  EXPECT_EQ(describeOptions().size(), 30U);
+  EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop",
+                                             "storage"}));
+  EXPECT_EQ(describeOptions().size(), 41U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {

@@ -94,6 +94,28 @@ class ENGRAM_EXPORT VisualDictionary {
   /// Removes from the index (and the dictionary) every word without reference; returns how
   /// many were removed.
   std::size_t removeUnreferenced();
+  /// The same, checking only `candidates` (unknown ids are ignored): O(|candidates|) instead of
+  /// O(size()), for the words of one node leaving RAM.
+  std::size_t removeUnreferenced(const std::vector<WordId>& candidates);
+
+  /// Puts words kept in long-term memory back into the index as they are, with no reference
+  /// yet (reopening a map: the dictionary as it was). One descriptor row per id, in the
+  /// dictionary's format (the first call may fix it). Precondition: the ids are > 0 and not
+  /// in the dictionary (checked). Later new words get ids above every restored one.
+  void restore(const std::vector<WordId>& ids, const cv::Mat& descriptors);
+
+  /// Words coming back from long-term memory with a node (notes section 2, retrieval): each
+  /// is first matched against the words active before the call by the NNDR rule; a match
+  /// means the place was described again meanwhile, and the returning word merges into the
+  /// active one (that id is returned for it); the others are restored with their own id.
+  /// Returns one id per row. Same preconditions as restore().
+  std::vector<WordId> reactivate(const std::vector<WordId>& ids, const cv::Mat& descriptors);
+
+  /// Makes every later new word's id larger than `used`: ids stored in long-term memory are
+  /// never reused.
+  void reserveIdsUpTo(WordId used);
+  /// The id the next new word will get.
+  WordId nextWordId() const;
 
   /// Node -> occurrences of `word`; empty for an unknown word.
   const WordReferences& references(WordId word) const;

@@ -77,6 +77,12 @@ class ENGRAM_EXPORT BayesFilter {
   /// Forgets every place: back to the virtual place alone.
   void reset();
 
+  /// Continues from a posterior saved earlier (a map reopened): the next update() starts from
+  /// it as if it had computed it, every prediction column rebuilt. Negative or non-finite
+  /// entries are refused (DataError); the posterior is renormalised, and an empty or all-zero
+  /// one means the virtual place alone.
+  void restore(const std::map<NodeId, double>& posterior);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

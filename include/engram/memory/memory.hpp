@@ -1,8 +1,10 @@
-// The memory of the map in RAM: short-term memory (STM) and working memory (WM) of nodes,
-// their visual words and links, rehearsal and weights (algorithm notes sections 1 and 2).
+// The memory of the map: short-term memory (STM) and working memory (WM) of nodes in RAM, their
+// visual words and links, rehearsal and weights, and the long-term memory (LTM) behind them:
+// transfer, retrieval and persistence (algorithm notes sections 1, 2 and 7).
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
@@ -19,6 +21,7 @@
 #include "engram/dictionary/visual_dictionary.hpp"
 #include "engram/export.hpp"
 #include "engram/features/feature_extractor.hpp"
+#include "engram/storage/storage.hpp"
 
 namespace engram::memory {
 
@@ -38,6 +41,26 @@ struct ENGRAM_EXPORT MemoryOptions {
   /// of the notes' 0.25-0.5).
   double bad_signature_ratio = 0.25;
 
+  /// T: after a frame whose processing took longer than this (ms), nodes move from WM to LTM
+  /// (>= 0; default 0 = off, as the reference implementation; the paper's experiments use 700).
+  double time_limit_ms = 0.0;
+  /// After any frame, nodes move from WM to LTM until WM holds at most this many (>= 0;
+  /// default 0 = no budget).
+  int working_memory_budget = 0;
+  /// Retrieval: at most this many LTM nodes come back to WM per frame (>= 0; default 2, the
+  /// reference's; 0 = no retrieval) ...
+  int max_retrieved = 2;
+  /// ... found breadth-first around the highest hypothesis up to this graph depth (>= 1;
+  /// default 17, notes section 2).
+  int retrieval_max_depth = 17;
+  /// While the nodes of WM newer than the last loop-closure node are fewer than this fraction
+  /// of WM, they are not transferred, [0, 1] (default 0.2, notes section 2).
+  double recent_wm_ratio = 0.2;
+  /// Never transfer the last WM node of a session, so that an old session always has a place
+  /// through which it can be recognised and retrieved (default true; the paper's proposal in
+  /// its discussion, not done by the reference).
+  bool keep_one_node_per_session = true;
+
   std::optional<std::string> validate() const;
 };
 
@@ -54,8 +77,11 @@ struct Node {
   std::vector<Eigen::Vector3f> points;  ///< Robot frame; empty without depth.
   std::map<dictionary::WordId, int> word_counts;
   std::optional<Transform> odometry_pose;  ///< T_odom_robot when the frame had odometry.
-  std::map<NodeId, Link> links;            ///< Links from this node (link.from == id).
+  std::map<NodeId, Link> links;            ///< Links from this node (link.from == id), to
+                                           ///< nodes in RAM or in LTM.
   bool bad = false;                        ///< Too few words for loop-closure detection.
+  cv::Mat descriptors;                     ///< One row per keypoint (its own descriptor).
+  std::int64_t wm_order = 0;               ///< Time of entry in WM (0 while in STM).
 
   int wordCount() const { return static_cast<int>(words.size()); }
 };
@@ -74,14 +100,29 @@ struct UpdateResult {
   std::vector<NodeId> moved_to_working_memory;
 };
 
-/// STM and WM. Nodes enter STM; when STM holds more than S nodes its oldest moves to WM.
-/// Owns the visual dictionary. Not thread-safe.
+/// What Memory::retrieve() did.
+struct RetrievalResult {
+  std::vector<NodeId> retrieved;  ///< Nodes brought back from LTM to WM, in order of retrieval.
+  std::size_t words_reactivated = 0;  ///< Returning words put back into the dictionary ...
+  std::size_t words_merged = 0;       ///< ... and those merged into an active word instead.
+};
+
+/// STM, WM and LTM. Nodes enter STM; when STM holds more than S nodes its oldest moves to WM;
+/// transfer() moves WM nodes to LTM and retrieve() brings them back. Every node is written to
+/// the storage by the commitFrame() after its creation and kept up to date there, so the
+/// storage always holds the whole map. Owns the visual dictionary. Not thread-safe.
 class ENGRAM_EXPORT Memory {
  public:
   /// `expected_words` is the number of words a good image gives (the feature cap), the base
-  /// of the bad-signature rule. Throws InvalidOptionsError for invalid options.
+  /// of the bad-signature rule. `ltm` is the long-term memory (not owned; it must outlive the
+  /// Memory); without one an InMemoryStorage is used. When `ltm` already holds a map, the
+  /// memory resumes it (notes section 1): a new session (map id above every stored one), the
+  /// stored WM and STM back in WM (STM flushed), the dictionary as it was (the words of
+  /// those nodes), weights, and the last loop-closure node of the resume state.
+  /// Throws InvalidOptionsError for invalid options and DataError when the stored map is
+  /// inconsistent (e.g. a node referencing a word that is not stored).
   Memory(const MemoryOptions& options, const dictionary::DictionaryOptions& dictionary_options,
-         int expected_words);
+         int expected_words, storage::Storage* ltm = nullptr);
   ~Memory();
   Memory(const Memory&) = delete;
   Memory& operator=(const Memory&) = delete;
@@ -98,6 +139,38 @@ class ENGRAM_EXPORT Memory {
   /// the weight: w_newer += w_older, w_older = 0. Preconditions (checked): both nodes in
   /// memory, distinct and not linked yet.
   void addLoopClosure(const Link& link);
+
+  /// Retrieval (notes section 2): walks the graph breadth-first from `hypothesis` (a WM node)
+  /// up to retrieval_max_depth, nearest first and most recent first at equal depth, and
+  /// brings the first max_retrieved LTM nodes found back to WM with their words. The WM nodes
+  /// it walks through are immunized against this frame's transfer. No-op for kInvalidNodeId.
+  RetrievalResult retrieve(NodeId hypothesis);
+
+  /// Transfer to LTM (notes section 2), after the frame: when `frame_time_ms` exceeded T,
+  /// (nodes added or retrieved this frame) + 1 nodes; when WM exceeds its budget, at least
+  /// the excess. Chosen by lowest weight, then oldest entry in WM, then smallest id, among the
+  /// WM nodes not protected: immunized this frame, linked to an STM node, the last
+  /// loop-closure node, the nodes newer than it while they are under recent_wm_ratio of WM,
+  /// and (option) the last WM node of a session. Returns the transferred nodes in order.
+  std::vector<NodeId> transfer(double frame_time_ms);
+
+  /// Writes what changed since the last commit (new nodes with their sensor data and words,
+  /// links, weights, memory locations, `statistics`) to the storage in one batch, and starts
+  /// the next frame (clears this frame's immunizations and counts).
+  void commitFrame(const std::optional<storage::FrameStatistics>& statistics = std::nullopt);
+  /// Commits, then writes `state` (what the caller needs to resume) and flushes the storage.
+  void close(const storage::ResumeState& state);
+
+  /// Starts a new mapping session now: next map id, STM flushed into WM (as an odometry
+  /// reset does).
+  void startNewSession();
+  /// True when the memory resumed a stored map at construction.
+  bool resumed() const;
+  /// Nodes stored in LTM only (not in RAM).
+  std::size_t longTermMemorySize() const;
+  /// The older node of the last accepted loop closure (kInvalidNodeId when none).
+  NodeId lastLoopClosureId() const;
+  const storage::Storage& storage() const;
 
   /// The node, or nullptr when it is not in RAM.
   const Node* node(NodeId id) const;

@@ -1,0 +1,358 @@
+// The long-term memory side of Memory: resuming a stored map, transfer WM -> LTM, retrieval
+// LTM -> WM, and the per-frame batch written to the storage (algorithm notes sections 2 and 7).
+#include <algorithm>
+#include <chrono>
+#include <string>
+#include <utility>
+
+#include "engram/core/check.hpp"
+#include "engram/core/errors.hpp"
+#include "memory_impl.hpp"
+
+namespace engram::memory {
+namespace {
+
+double wallClockSeconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// The descriptors of `words` (stored in this order) as one matrix, one row per word.
+cv::Mat stackDescriptors(const std::vector<storage::WordRecord>& words) {
+  cv::Mat rows;
+  for (const storage::WordRecord& word : words) rows.push_back(word.descriptor);
+  return rows;
+}
+
+}  // namespace
+
+storage::MemoryLocation Memory::Impl::locationOf(NodeId id) const {
+  if (!nodes.count(id)) return storage::MemoryLocation::kLongTerm;
+  const bool in_stm = std::find(short_term.begin(), short_term.end(), id) != short_term.end();
+  return in_stm ? storage::MemoryLocation::kShortTerm : storage::MemoryLocation::kWorking;
+}
+
+storage::NodeRecord Memory::Impl::recordOf(const Node& node, storage::MemoryLocation location) const {
+  storage::NodeRecord record;
+  record.id = node.id;
+  record.map_id = node.map_id;
+  record.weight = node.weight;
+  record.stamp = node.stamp;
+  record.frame_id = node.frame_id;
+  record.odometry_pose = node.odometry_pose;
+  record.bad = node.bad;
+  record.location = location;
+  record.wm_order = node.wm_order;
+  record.words = node.words;
+  record.keypoints = node.keypoints;
+  record.points = node.points;
+  record.descriptors = node.descriptors;
+  return record;
+}
+
+// Moves a node created since the last commit into the batch, with its sensor data and the
+// words it created (a word is written with the first node that keeps it).
+void Memory::Impl::recordNewNode(NodeId id, storage::MemoryLocation location) {
+  const Node& node = nodes.at(id);
+  storage::FrameBatch& batch = journal.batch;
+  for (const auto& [word, count] : node.word_counts) {
+    if (journal.unsaved_words.erase(word) > 0) {
+      batch.new_words.push_back({word, dictionary.descriptor(word)});
+    }
+  }
+  storage::FrameBatch::NewNode entry;
+  entry.record = recordOf(node, location);
+  const auto data = journal.sensor_data.find(id);
+  if (data != journal.sensor_data.end()) entry.sensor_data = std::move(data->second);
+  batch.new_nodes.push_back(std::move(entry));
+  journal.sensor_data.erase(id);
+  journal.new_nodes.erase(id);
+  journal.dirty.erase(id);
+}
+
+Node Memory::Impl::nodeFromRecord(const storage::NodeRecord& record,
+                                  const std::vector<Link>& links) const {
+  if (std::optional<std::string> error = record.validate()) {
+    throw DataError(storage->describe() + ": " + *error);
+  }
+  Node node;
+  node.id = record.id;
+  node.map_id = record.map_id;
+  node.weight = record.weight;
+  node.stamp = record.stamp;
+  node.frame_id = record.frame_id;
+  node.words = record.words;
+  node.keypoints = record.keypoints;
+  node.points = record.points;
+  node.descriptors = record.descriptors;
+  node.odometry_pose = record.odometry_pose;
+  node.bad = record.bad;
+  node.wm_order = record.wm_order;
+  for (dictionary::WordId word : node.words) ++node.word_counts[word];
+  for (const Link& link : links) node.links[link.to] = link;
+  return node;
+}
+
+// Puts a node read from the storage into RAM; its words must be in the dictionary.
+void Memory::Impl::loadIntoRam(Node node) {
+  for (const auto& [word, count] : node.word_counts) {
+    if (!dictionary.contains(word)) {
+      throw DataError(storage->describe() + ": node " + std::to_string(node.id) +
+                      " references word " + std::to_string(word) + " which is not stored");
+    }
+    dictionary.addReference(word, node.id, count);
+  }
+  insertNode(std::move(node));
+}
+
+// Notes section 1: reopening a map is a new session; the stored WM and STM come back to WM.
+void Memory::Impl::resume() {
+  resumed = true;
+  next_id = storage->maxNodeId() + 1;
+  dictionary.reserveIdsUpTo(storage->maxWordId());
+  stored_nodes = static_cast<std::size_t>(storage->nodeCount());
+  MapId last_map = -1;
+  for (const storage::SessionRecord& session : storage->sessions()) {
+    last_map = std::max(last_map, session.map_id);
+  }
+
+  std::vector<NodeId> ids = storage->nodesIn(storage::MemoryLocation::kWorking);
+  const std::size_t working_count = ids.size();
+  for (NodeId id : storage->nodesIn(storage::MemoryLocation::kShortTerm)) ids.push_back(id);
+  std::vector<storage::NodeRecord> records;
+  records.reserve(ids.size());
+  std::set<dictionary::WordId> word_ids;
+  for (NodeId id : ids) {
+    std::optional<storage::NodeRecord> record = storage->loadNode(id);
+    if (!record) {
+      throw DataError(storage->describe() + ": node " + std::to_string(id) + " is listed but not stored");
+    }
+    word_ids.insert(record->words.begin(), record->words.end());
+    last_map = std::max(last_map, record->map_id);
+    records.push_back(std::move(*record));
+  }
+  // The dictionary as it was: the words of the nodes in RAM, in id order.
+  const std::vector<storage::WordRecord> words =
+      storage->loadWords(std::vector<dictionary::WordId>(word_ids.begin(), word_ids.end()));
+  std::vector<dictionary::WordId> found_ids;
+  found_ids.reserve(words.size());
+  for (const storage::WordRecord& word : words) found_ids.push_back(word.id);
+  dictionary.restore(found_ids, stackDescriptors(words));
+
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    const NodeId id = records[i].id;
+    loadIntoRam(nodeFromRecord(records[i], storage->loadLinks(id)));
+    if (i < working_count) {
+      working.push_back(id);
+      next_wm_order = std::max(next_wm_order, records[i].wm_order + 1);
+    }
+  }
+  for (std::size_t i = working_count; i < records.size(); ++i) enterWorkingMemory(records[i].id);
+  if (std::optional<storage::ResumeState> state = storage->resumeState()) {
+    last_loop_closure_id = state->last_loop_closure_id;
+  }
+  map_id = last_map + 1;
+  startSession();
+}
+
+// Leaves RAM: the storage keeps the node; its words lose its references and those left with
+// none leave the dictionary index. Links of RAM nodes to it stay (they point into LTM).
+void Memory::Impl::evict(NodeId id) {
+  if (journal.new_nodes.count(id)) {
+    recordNewNode(id, storage::MemoryLocation::kLongTerm);
+  } else {
+    const Node& node = nodes.at(id);
+    journal.batch.node_updates.push_back(
+        {id, node.weight, storage::MemoryLocation::kLongTerm, node.wm_order});
+    journal.dirty.erase(id);
+  }
+  const Node& node = nodes.at(id);
+  std::vector<dictionary::WordId> words;
+  words.reserve(node.word_counts.size());
+  for (const auto& [word, count] : node.word_counts) {
+    dictionary.removeReferences(word, id);
+    words.push_back(word);
+  }
+  dictionary.removeUnreferenced(words);
+  for (const auto& [other, link] : node.links) {
+    if (nodes.count(other)) changed.insert(other);
+  }
+  working.erase(std::remove(working.begin(), working.end(), id), working.end());
+  node_by_id[static_cast<std::size_t>(id)] = nullptr;
+  adjacency_by_id[static_cast<std::size_t>(id)].clear();
+  nodes.erase(id);
+  changed.insert(id);
+}
+
+// Notes section 2: lowest weight, then oldest entry in WM, then smallest id, among the WM nodes
+// that are not protected.
+std::vector<NodeId> Memory::Impl::transferCandidates(std::size_t count) const {
+  std::set<NodeId> protected_nodes = immunized;
+  for (NodeId id : short_term) {
+    for (const auto& [other, link] : nodes.at(id).links) protected_nodes.insert(other);
+  }
+  if (last_loop_closure_id != kInvalidNodeId) {
+    protected_nodes.insert(last_loop_closure_id);
+    const auto position = std::find(working.begin(), working.end(), last_loop_closure_id);
+    if (position != working.end()) {
+      // The place the robot came back to and what it saw since: kept while that part is small,
+      // so that the next loop closures of a revisit find their neighbourhood in WM.
+      const auto newer = static_cast<double>(std::distance(position, working.end()) - 1);
+      if (newer < options.recent_wm_ratio * static_cast<double>(working.size())) {
+        protected_nodes.insert(std::next(position), working.end());
+      }
+    }
+  }
+  std::map<MapId, std::size_t> per_session;
+  for (NodeId id : working) ++per_session[nodes.at(id).map_id];
+
+  // `working` is by entry time, so a stable sort by weight gives the whole order.
+  std::vector<const Node*> ordered;
+  ordered.reserve(working.size());
+  for (NodeId id : working) {
+    if (!protected_nodes.count(id)) ordered.push_back(&nodes.at(id));
+  }
+  std::stable_sort(ordered.begin(), ordered.end(),
+                   [](const Node* a, const Node* b) { return a->weight < b->weight; });
+  std::vector<NodeId> chosen;
+  for (const Node* node : ordered) {
+    if (chosen.size() >= count) break;
+    std::size_t& left = per_session[node->map_id];
+    if (options.keep_one_node_per_session && left <= 1) continue;
+    --left;
+    chosen.push_back(node->id);
+  }
+  return chosen;
+}
+
+std::vector<NodeId> Memory::transfer(double frame_time_ms) {
+  Impl& memory = *impl_;
+  std::size_t count = 0;
+  if (memory.options.time_limit_ms > 0.0 && frame_time_ms > memory.options.time_limit_ms) {
+    count = static_cast<std::size_t>(memory.added_this_frame + memory.retrieved_this_frame + 1);
+  }
+  const auto budget = static_cast<std::size_t>(memory.options.working_memory_budget);
+  if (budget > 0 && memory.working.size() > budget) {
+    count = std::max(count, memory.working.size() - budget);
+  }
+  if (count == 0) return {};
+  const std::vector<NodeId> chosen = memory.transferCandidates(count);
+  for (NodeId id : chosen) memory.evict(id);
+  return chosen;
+}
+
+// The other ends of a node's links: from RAM, or read from the storage for an LTM node.
+std::vector<NodeId> Memory::Impl::ltmNeighbors(NodeId id) const {
+  std::vector<NodeId> others;
+  if (nodes.count(id)) {
+    for (const auto& [other, loop_closure] : adjacency_by_id[static_cast<std::size_t>(id)]) {
+      others.push_back(other);
+    }
+  } else {
+    for (const Link& link : storage->loadLinks(id)) others.push_back(link.to);
+  }
+  return others;
+}
+
+RetrievalResult Memory::retrieve(NodeId hypothesis) {
+  Impl& memory = *impl_;
+  RetrievalResult result;
+  if (hypothesis == kInvalidNodeId || !memory.nodes.count(hypothesis)) return result;
+  memory.immunized.insert(hypothesis);
+  const auto limit = static_cast<std::size_t>(memory.options.max_retrieved);
+  std::vector<NodeId> found;
+  std::set<NodeId> visited{hypothesis};
+  std::vector<NodeId> frontier{hypothesis};
+  for (int depth = 1; depth <= memory.options.retrieval_max_depth && !frontier.empty() &&
+                      found.size() < limit;
+       ++depth) {
+    std::vector<NodeId> next;
+    for (NodeId node : frontier) {
+      for (NodeId other : memory.ltmNeighbors(node)) {
+        if (visited.insert(other).second) next.push_back(other);
+      }
+    }
+    std::sort(next.rbegin(), next.rend());  // Most recent first at equal depth.
+    for (NodeId node : next) {
+      if (memory.nodes.count(node)) {
+        if (memory.locationOf(node) == storage::MemoryLocation::kWorking) memory.immunized.insert(node);
+      } else if (found.size() < limit) {
+        found.push_back(node);
+      }
+    }
+    frontier = std::move(next);
+  }
+
+  for (NodeId id : found) {
+    std::optional<storage::NodeRecord> record = memory.storage->loadNode(id);
+    if (!record) {
+      throw DataError(memory.storage->describe() + ": node " + std::to_string(id) +
+                      " is linked but not stored");
+    }
+    // Words that left the dictionary come back; one the place now shares with an active word
+    // merges into it, and the node's stored features follow.
+    std::set<dictionary::WordId> returning;
+    for (dictionary::WordId word : record->words) {
+      if (!memory.dictionary.contains(word)) returning.insert(word);
+    }
+    const std::vector<storage::WordRecord> words = memory.storage->loadWords(
+        std::vector<dictionary::WordId>(returning.begin(), returning.end()));
+    std::vector<dictionary::WordId> word_ids;
+    for (const storage::WordRecord& word : words) word_ids.push_back(word.id);
+    const std::vector<dictionary::WordId> now =
+        memory.dictionary.reactivate(word_ids, stackDescriptors(words));
+    std::map<dictionary::WordId, dictionary::WordId> merged;
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      if (now[i] != word_ids[i]) merged.emplace(word_ids[i], now[i]);
+    }
+    result.words_reactivated += word_ids.size() - merged.size();
+    result.words_merged += merged.size();
+    if (!merged.empty()) {
+      for (dictionary::WordId& word : record->words) {
+        const auto into = merged.find(word);
+        if (into != merged.end()) word = into->second;
+      }
+      memory.journal.batch.word_updates.push_back({id, record->words});
+    }
+    Node node = memory.nodeFromRecord(*record, memory.storage->loadLinks(id));
+    for (const auto& [other, link] : node.links) {
+      if (memory.nodes.count(other)) memory.changed.insert(other);
+    }
+    memory.loadIntoRam(std::move(node));
+    memory.enterWorkingMemory(id);
+    memory.immunized.insert(id);
+    result.retrieved.push_back(id);
+  }
+  memory.retrieved_this_frame += static_cast<int>(result.retrieved.size());
+  return result;
+}
+
+void Memory::commitFrame(const std::optional<storage::FrameStatistics>& statistics) {
+  Impl& memory = *impl_;
+  FrameJournal& journal = memory.journal;
+  for (NodeId id : std::vector<NodeId>(journal.new_nodes.begin(), journal.new_nodes.end())) {
+    memory.recordNewNode(id, memory.locationOf(id));
+  }
+  for (NodeId id : journal.dirty) {
+    const auto found = memory.nodes.find(id);
+    if (found == memory.nodes.end()) continue;
+    journal.batch.node_updates.push_back(
+        {id, found->second.weight, memory.locationOf(id), found->second.wm_order});
+  }
+  journal.dirty.clear();
+  journal.batch.statistics = statistics;
+  if (journal.start_session) journal.batch.new_session = storage::SessionRecord{memory.map_id, wallClockSeconds()};
+  // On failure the journal stays: its changes are written with the next successful commit.
+  if (!journal.batch.empty()) memory.storage->write(journal.batch);
+  journal = FrameJournal{};
+  memory.immunized.clear();
+  memory.added_this_frame = 0;
+  memory.retrieved_this_frame = 0;
+}
+
+void Memory::close(const storage::ResumeState& state) {
+  impl_->journal.batch.resume_state = state;
+  commitFrame();
+  impl_->storage->flush();
+}
+
+}  // namespace engram::memory
