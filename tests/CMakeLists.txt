@@ -55,6 +55,14 @@ engram_add_test(rtabmap options_io)
 engram_add_test(rtabmap options_doc)
 engram_add_test(rtabmap rtabmap)
 engram_add_test(rtabmap loop_closure_samples)
+engram_add_test(rtabmap persistence)
+
+# The process the persistence test kills in the middle of a frame.
+add_executable(engram_crash_writer rtabmap/crash_writer.cpp)
+target_link_libraries(engram_crash_writer PRIVATE engram::engram engram_project_options)
+add_dependencies(engram_persistence_test engram_crash_writer)
+target_compile_definitions(engram_persistence_test PRIVATE
+  ENGRAM_CRASH_WRITER="$<TARGET_FILE:engram_crash_writer>")
 
 # The package as a consumer sees it.
 include(package_tests.cmake)

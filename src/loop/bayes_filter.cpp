@@ -361,9 +361,9 @@ void BayesFilter::restore(const std::map<NodeId, double>& posterior) {
     total += probability;
   }
   reset();
-  if (!(total > 0.0)) return;
-  impl_->posterior.clear();
-  for (const auto& [node, probability] : posterior) impl_->posterior.emplace(node, probability / total);
+  // Kept as saved, bit for bit: the next update normalises its prior anyway, so a reopened
+  // map computes exactly what an uninterrupted one does.
+  if (total > 0.0) impl_->posterior = posterior;
 }
 
 // Notes section 4: hypothesis id = argmax over places, value = 1 - p(vp).

@@ -265,6 +265,7 @@ UpdateResult Memory::update(const SensorData& data, const features::ImageFeature
       const int previous_weight = previous.weight;
       if (memory.rehearse(previous, current, result)) {
         memory.removeNode(id);
+        memory.next_id = id;  // Ids count kept nodes: a merged frame takes none.
         result.merged = true;
         result.node_id = previous_id;
       }

@@ -83,8 +83,9 @@ std::string_view Statement::blob(int column) const {
   return {static_cast<const char*>(data), static_cast<std::size_t>(size)};
 }
 
-Connection::Connection(const std::string& path, int flags) : path_(path) {
-  const int code = sqlite3_open_v2(path.c_str(), &database_, flags, nullptr);
+Connection::Connection(const std::string& path, int flags, const std::string& uri) : path_(path) {
+  const int code =
+      sqlite3_open_v2(uri.empty() ? path.c_str() : uri.c_str(), &database_, flags, nullptr);
   if (code != SQLITE_OK) {
     const std::string message =
         database_ != nullptr ? sqlite3_errmsg(database_) : sqlite3_errstr(code);

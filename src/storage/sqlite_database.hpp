@@ -88,7 +88,9 @@ class StatementReset {
 /// the file with sqlite3_errmsg. Not thread-safe; one thread at a time.
 class Connection {
  public:
-  Connection(const std::string& path, int flags);
+  /// Opens `path`, or `uri` when given (with SQLITE_OPEN_URI in `flags`); `path` is what
+  /// messages name.
+  Connection(const std::string& path, int flags, const std::string& uri = {});
   ~Connection();
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;

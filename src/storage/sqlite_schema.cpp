@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 
@@ -138,11 +139,43 @@ bool hasSqliteHeader(const std::string& path) {
          std::equal(header.begin(), header.end(), kSqliteHeader);
 }
 
+// "file:" URI of `path` with immutable=1: SQLite then takes no lock and creates no -shm or
+// -wal file next to it.
+std::string immutableUri(const std::string& path) {
+  static const char* digits = "0123456789ABCDEF";
+  const std::string absolute = std::filesystem::absolute(path).lexically_normal().generic_string();
+  std::string uri = "file://";
+  for (const unsigned char c : absolute) {
+    if (std::isalnum(c) != 0 || c == '/' || c == '-' || c == '.' || c == '_' || c == '~') {
+      uri += static_cast<char>(c);
+    } else {
+      uri += '%';
+      uri += digits[c >> 4];
+      uri += digits[c & 0xF];
+    }
+  }
+  return uri + "?immutable=1";
+}
+
+// A read-only connection for validation. When no journal or WAL lies next to the file, no
+// process has it open and its content is complete: it is read as immutable, so that even a
+// WAL database that is then refused gets no -shm/-wal files beside it. Otherwise an ordinary
+// read-only connection reads through the other process's WAL.
+std::unique_ptr<Connection> openForInspection(const std::string& path) {
+  std::error_code error;
+  const bool journal_beside = std::filesystem::exists(path + "-wal", error) ||
+                              std::filesystem::exists(path + "-journal", error);
+  if (journal_beside) return std::make_unique<Connection>(path, SQLITE_OPEN_READONLY);
+  return std::make_unique<Connection>(path, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI,
+                                      immutableUri(path));
+}
+
 // Identification and integrity of an existing file, through a read-only connection so that
-// a refused file is never written. Returns the connection and the file's schema version.
-std::unique_ptr<Connection> inspect(const std::string& path, bool verify, int& version) {
+// a refused file is never written. Returns the file's schema version.
+int inspect(const std::string& path, bool verify) {
   if (!hasSqliteHeader(path)) throw IoError(path, "not an SQLite database");
-  auto connection = std::make_unique<Connection>(path, SQLITE_OPEN_READONLY);
+  const std::unique_ptr<Connection> connection = openForInspection(path);
+  int version = 0;
   try {
     const std::int64_t application_id = connection->queryInteger("PRAGMA application_id");
     const std::int64_t tables = connection->queryInteger("SELECT count(*) FROM sqlite_master");
@@ -176,7 +209,7 @@ std::unique_ptr<Connection> inspect(const std::string& path, bool verify, int& v
     }
     throw;
   }
-  return connection;
+  return version;
 }
 
 void configureWriter(Connection& connection) {
@@ -239,19 +272,18 @@ std::unique_ptr<Connection> openDatabase(const std::string& path, bool read_only
   if (read_only && !exists) throw IoError(path, "cannot open read-only: no such file");
   if (read_only && empty) throw IoError(path, "cannot open read-only: empty file, no database");
 
-  int version = 0;
-  std::unique_ptr<Connection> connection;
-  if (exists && !empty) connection = inspect(path, verify, version);
+  const int version = exists && !empty ? inspect(path, verify) : 0;
   if (read_only) {
     if (version < currentSchemaVersion()) {
       throw IoError(path, "schema version " + std::to_string(version) + " is older than this library's " +
                               std::to_string(currentSchemaVersion()) +
                               ": open it read-write once to migrate it");
     }
-    return connection;
+    // Not the immutable validating connection: this one must see a writer's later commits.
+    return std::make_unique<Connection>(path, SQLITE_OPEN_READONLY);
   }
-  connection.reset();  // the validating read-only connection, before the writer opens
-  connection = std::make_unique<Connection>(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  auto connection =
+      std::make_unique<Connection>(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   configureWriter(*connection);
   migrate(*connection, version, currentSchemaVersion());
   return connection;

@@ -418,10 +418,12 @@ void SqliteStorage::Impl::insert(const FrameBatch& batch, const std::vector<Enco
   Statement& insert_word = statement(
       "INSERT INTO words (id, descriptor_type, descriptor_cols, descriptor) VALUES (?1, ?2, ?3, ?4)");
   for (const WordRecord& word : batch.new_words) {
+    // Bound without a copy: both must outlive the statement's run.
     const Bytes descriptor = codec::encodeDescriptors(word.descriptor);
+    const std::string type_name = codec::descriptorTypeName(word.descriptor.type());
     const StatementReset reset(insert_word);
     insert_word.bindInteger(1, word.id);
-    insert_word.bindText(2, codec::descriptorTypeName(word.descriptor.type()));
+    insert_word.bindText(2, type_name);
     insert_word.bindInteger(3, word.descriptor.cols);
     bindBytes(insert_word, 4, descriptor);
     insert_word.run();

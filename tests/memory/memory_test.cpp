@@ -181,18 +181,19 @@ TEST(Memory, LoopClosureMovesTheWeightToTheNewerNode) {
   const cv::Mat descriptors = randomDescriptors(kWordsPerImage, 1);
   memory.update(frame(1), featuresFrom(descriptors));
   memory.update(frame(2), featuresFrom(descriptors));  // merged: node 1 weight 1
-  memory.update(frame(3), featuresFrom(randomDescriptors(kWordsPerImage, 3)));
-  memory.update(frame(4), featuresFrom(randomDescriptors(kWordsPerImage, 4)));
+  // A merged frame takes no id: frames 3 and 4 become nodes 2 and 3.
+  EXPECT_EQ(memory.update(frame(3), featuresFrom(randomDescriptors(kWordsPerImage, 3))).node_id, 2);
+  EXPECT_EQ(memory.update(frame(4), featuresFrom(randomDescriptors(kWordsPerImage, 4))).node_id, 3);
   Link link;
-  link.from = 4;
+  link.from = 3;
   link.to = 1;
   link.kind = LinkKind::kGlobalLoopClosure;
   memory.takeChangedNodes();
   memory.addLoopClosure(link);
-  EXPECT_EQ(memory.node(4)->weight, 1);
+  EXPECT_EQ(memory.node(3)->weight, 1);
   EXPECT_EQ(memory.node(1)->weight, 0);
-  EXPECT_EQ(memory.node(1)->links.at(4).kind, LinkKind::kGlobalLoopClosure);
-  EXPECT_EQ(memory.takeChangedNodes(), (std::set<NodeId>{1, 4}));
+  EXPECT_EQ(memory.node(1)->links.at(3).kind, LinkKind::kGlobalLoopClosure);
+  EXPECT_EQ(memory.takeChangedNodes(), (std::set<NodeId>{1, 3}));
   link.to = 99;
   EXPECT_THROW(memory.addLoopClosure(link), LogicError);
 }

@@ -112,10 +112,20 @@ void writeFrames(const std::string& path, NodeId count, const SqliteStorageOptio
   for (NodeId id = storage.maxNodeId() + 1; id <= count; ++id) storage.write(frame(id));
 }
 
+std::vector<std::string> folderListing(const std::string& path) {
+  std::vector<std::string> names;
+  for (const fs::directory_entry& entry : fs::directory_iterator(fs::path(path).parent_path())) {
+    names.push_back(entry.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
 // Expects opening `path` to throw an IoError that names it and says `phrase`, read-write and
-// read-only, and the file's bytes to stay as they were.
+// read-only, the file's bytes to stay as they were and no file (-wal, -shm) to appear beside.
 void expectRefused(const std::string& path, const std::string& phrase) {
   const std::string before = readBytes(path);
+  const std::vector<std::string> listing = folderListing(path);
   for (bool read_only : {false, true}) {
     SqliteStorageOptions options;
     options.read_only = read_only;
@@ -129,6 +139,7 @@ void expectRefused(const std::string& path, const std::string& phrase) {
       EXPECT_NE(message.find(phrase), std::string::npos) << message;
     }
     EXPECT_TRUE(readBytes(path) == before) << path << " changed (read_only " << read_only << ")";
+    EXPECT_EQ(folderListing(path), listing) << "read_only " << read_only;
   }
 }
 
@@ -453,19 +464,19 @@ TEST(SqliteStorage, AFailureInTheMiddleOfABatchRollsItBack) {
     EXPECT_EQ(error.path(), path);
     EXPECT_NE(std::string(error.what()).find("injected failure"), std::string::npos) << error.what();
   }
-  for (const SqliteStorage* view : {&storage, static_cast<const SqliteStorage*>(nullptr)}) {
-    std::unique_ptr<SqliteStorage> reopened;
-    if (view == nullptr) view = (reopened = std::make_unique<SqliteStorage>(path)).get();
-    EXPECT_EQ(view->nodeCount(), 1);
-    EXPECT_EQ(view->wordCount(), 8);
-    EXPECT_EQ(view->maxNodeId(), 1);
-    EXPECT_FALSE(view->loadNode(99).has_value());
-    EXPECT_FALSE(view->loadSensorData(99).has_value());
-    EXPECT_TRUE(view->loadWords({990, 991}).empty());
-    EXPECT_EQ(view->sessions().size(), 1U);
-    EXPECT_EQ(view->statistics().size(), 1U);
-    EXPECT_EQ(view->loadNode(1)->weight, 1);
-  }
+  const auto expect_as_before = [](const SqliteStorage& view) {
+    EXPECT_EQ(view.nodeCount(), 1);
+    EXPECT_EQ(view.wordCount(), 8);
+    EXPECT_EQ(view.maxNodeId(), 1);
+    EXPECT_FALSE(view.loadNode(99).has_value());
+    EXPECT_FALSE(view.loadSensorData(99).has_value());
+    EXPECT_TRUE(view.loadWords({990, 991}).empty());
+    EXPECT_EQ(view.sessions().size(), 1U);
+    EXPECT_EQ(view.statistics().size(), 1U);
+    EXPECT_EQ(view.loadNode(1)->weight, 1);
+  };
+  expect_as_before(storage);
+  expect_as_before(SqliteStorage(path));  // nothing of it reached the file either
   storage.write(frame(2));  // the connection is usable after the rollback
   EXPECT_EQ(storage.nodeCount(), 2);
 }
@@ -486,7 +497,7 @@ TEST(SqliteStorage, ReportQueriesOfTheSchemaDocumentRun) {
             "WHERE loop_closure_id <> 0 ORDER BY frame_index");
   EXPECT_EQ(loops.size(), 2U);
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM links WHERE kind = 'neighbor'"), "7");
-  EXPECT_EQ(scalar(path, "SELECT location, count(*) FROM nodes GROUP BY location"), "2");
+  EXPECT_EQ(scalar(path, "SELECT count(*) FROM nodes WHERE location = 2"), "8");
   const auto sizes = sqlite::queryRows(
       path, "SELECT sum(length(image)), sum(length(depth)) FROM sensor_data");
   ASSERT_EQ(sizes.size(), 1U);

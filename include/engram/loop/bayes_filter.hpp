@@ -79,8 +79,7 @@ class ENGRAM_EXPORT BayesFilter {
 
   /// Continues from a posterior saved earlier (a map reopened): the next update() starts from
   /// it as if it had computed it, every prediction column rebuilt. Negative or non-finite
-  /// entries are refused (DataError); the posterior is renormalised, and an empty or all-zero
-  /// one means the virtual place alone.
+  /// entries are refused (DataError); an empty or all-zero one means the virtual place alone.
   void restore(const std::map<NodeId, double>& posterior);
 
  private:
