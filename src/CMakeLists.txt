@@ -36,6 +36,7 @@ target_sources(engram PRIVATE
   storage/sqlite_codec.cpp
   storage/sqlite_database.cpp
   storage/sqlite_schema.cpp
+  storage/sqlite_statistics.cpp
   storage/sqlite_storage.cpp
   storage/async_storage.cpp
   # memory

@@ -1,11 +1,8 @@
 #include "engram/storage/sqlite_storage.hpp"
 
 #include <algorithm>
-#include <array>
 #include <set>
-#include <type_traits>
 #include <utility>
-#include <variant>
 
 #include <opencv2/core.hpp>
 
@@ -15,6 +12,7 @@
 #include "sqlite_codec.hpp"
 #include "sqlite_database.hpp"
 #include "sqlite_schema.hpp"
+#include "sqlite_statistics.hpp"
 
 namespace engram::storage {
 
@@ -35,66 +33,6 @@ using codec::Bytes;
 using sqlite::Connection;
 using sqlite::Statement;
 using sqlite::StatementReset;
-
-// FrameStatistics <-> the columns of frame_statistics (migration 2), one entry per field, so
-// that the insert and the select cannot drift apart from each other.
-using StatisticsMember = std::variant<std::int64_t FrameStatistics::*, double FrameStatistics::*,
-                                      bool FrameStatistics::*, MapId FrameStatistics::*>;
-struct StatisticsColumn {
-  const char* name;
-  StatisticsMember member;
-};
-const std::array<StatisticsColumn, 24> kStatisticsColumns = {{
-    {"frame_index", &FrameStatistics::frame_index},
-    {"frame_id", &FrameStatistics::frame_id},
-    {"stamp", &FrameStatistics::stamp},
-    {"node_id", &FrameStatistics::node_id},
-    {"map_id", &FrameStatistics::map_id},
-    {"hypothesis_id", &FrameStatistics::hypothesis_id},
-    {"hypothesis_value", &FrameStatistics::hypothesis_value},
-    {"loop_closure_id", &FrameStatistics::loop_closure_id},
-    {"rehearsal_merged", &FrameStatistics::rehearsal_merged},
-    {"wm_size", &FrameStatistics::wm_size},
-    {"stm_size", &FrameStatistics::stm_size},
-    {"ltm_size", &FrameStatistics::ltm_size},
-    {"dictionary_size", &FrameStatistics::dictionary_size},
-    {"words", &FrameStatistics::words},
-    {"retrieved", &FrameStatistics::retrieved},
-    {"transferred", &FrameStatistics::transferred},
-    {"features_ms", &FrameStatistics::features_ms},
-    {"memory_ms", &FrameStatistics::memory_ms},
-    {"likelihood_ms", &FrameStatistics::likelihood_ms},
-    {"posterior_ms", &FrameStatistics::posterior_ms},
-    {"hypothesis_ms", &FrameStatistics::hypothesis_ms},
-    {"retrieval_ms", &FrameStatistics::retrieval_ms},
-    {"transfer_ms", &FrameStatistics::transfer_ms},
-    {"total_ms", &FrameStatistics::total_ms},
-}};
-
-std::string statisticsColumnList() {
-  std::string list;
-  for (const StatisticsColumn& column : kStatisticsColumns) {
-    list += (list.empty() ? "" : ", ") + std::string(column.name);
-  }
-  return list;
-}
-
-const std::string& insertStatisticsSql() {
-  static const std::string sql = [] {
-    std::string values;
-    for (std::size_t i = 1; i <= kStatisticsColumns.size(); ++i) {
-      values += (i == 1 ? "?" : ", ?") + std::to_string(i);
-    }
-    return "INSERT INTO frame_statistics (" + statisticsColumnList() + ") VALUES (" + values + ")";
-  }();
-  return sql;
-}
-
-const std::string& selectStatisticsSql() {
-  static const std::string sql =
-      "SELECT " + statisticsColumnList() + " FROM frame_statistics ORDER BY frame_index";
-  return sql;
-}
 
 void bindBytes(Statement& statement, int index, const Bytes& bytes) {
   statement.bindBlob(index, bytes.data(), bytes.size());
@@ -368,21 +306,9 @@ void SqliteStorage::Impl::insertSensorData(const FrameBatch::NewNode& node,
 }
 
 void SqliteStorage::Impl::insertStatistics(const FrameStatistics& statistics) {
-  Statement& insert = statement(insertStatisticsSql());
+  Statement& insert = statement(sqlite::insertStatisticsSql());
   const StatementReset reset(insert);
-  for (std::size_t i = 0; i < kStatisticsColumns.size(); ++i) {
-    const int index = static_cast<int>(i) + 1;
-    std::visit(
-        [&](auto member) {
-          using Value = std::decay_t<decltype(statistics.*member)>;
-          if constexpr (std::is_same_v<Value, double>) {
-            insert.bindReal(index, statistics.*member);
-          } else {
-            insert.bindInteger(index, static_cast<std::int64_t>(statistics.*member));
-          }
-        },
-        kStatisticsColumns[i].member);
-  }
+  sqlite::bindStatistics(insert, statistics);
   insert.run();
 }
 
@@ -683,27 +609,10 @@ std::vector<SessionRecord> SqliteStorage::sessions() const {
 }
 
 std::vector<FrameStatistics> SqliteStorage::statistics() const {
-  Statement& query = impl_->statement(selectStatisticsSql());
+  Statement& query = impl_->statement(sqlite::selectStatisticsSql());
   const StatementReset reset(query);
   std::vector<FrameStatistics> rows;
-  while (query.step()) {
-    FrameStatistics& row = rows.emplace_back();
-    for (std::size_t i = 0; i < kStatisticsColumns.size(); ++i) {
-      const int column = static_cast<int>(i);
-      std::visit(
-          [&](auto member) {
-            using Value = std::decay_t<decltype(row.*member)>;
-            if constexpr (std::is_same_v<Value, double>) {
-              row.*member = query.real(column);
-            } else if constexpr (std::is_same_v<Value, bool>) {
-              row.*member = query.integer(column) != 0;
-            } else {
-              row.*member = static_cast<Value>(query.integer(column));
-            }
-          },
-          kStatisticsColumns[i].member);
-    }
-  }
+  while (query.step()) rows.push_back(sqlite::readStatistics(query));
   return rows;
 }
 

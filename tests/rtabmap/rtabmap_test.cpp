@@ -14,6 +14,9 @@
 #include <opencv2/core.hpp>
 
 #include "engram/core/errors.hpp"
+#include "engram/storage/async_storage.hpp"
+#include "engram/storage/sqlite_storage.hpp"
+#include "test_data.hpp"
 
 namespace engram {
 namespace {
@@ -145,6 +148,76 @@ TEST(Rtabmap, MoveAssignmentKeepsTheCount) {
   target = std::move(source);
   EXPECT_EQ(target.framesProcessed(), 3U);
   EXPECT_EQ(target.process(makeFrame(4)).frames_processed, 4U);
+}
+
+TEST(Rtabmap, EveryFrameIsWrittenToTheLongTermMemory) {
+  Rtabmap rtabmap;
+  for (int i = 1; i <= 3; ++i) rtabmap.process(makeFrame(i));
+  const std::vector<storage::FrameStatistics> statistics = rtabmap.storage().statistics();
+  ASSERT_EQ(statistics.size(), 3U);
+  EXPECT_EQ(statistics[2].frame_index, 3);
+  EXPECT_EQ(statistics[2].frame_id, 3);
+  EXPECT_GE(statistics[2].total_ms, 0.0);
+  EXPECT_EQ(rtabmap.storage().describe(), "memory");
+}
+
+TEST(Rtabmap, ProcessAfterCloseIsALogicErrorAndCloseIsIdempotent) {
+  Rtabmap rtabmap;
+  rtabmap.process(makeFrame(1));
+  rtabmap.close();
+  rtabmap.close();
+  EXPECT_TRUE(rtabmap.isClosed());
+  EXPECT_THROW(rtabmap.process(makeFrame(2)), LogicError);
+  EXPECT_THROW(rtabmap.startNewSession(), LogicError);
+  EXPECT_EQ(rtabmap.storage().statistics().size(), 1U);  // still readable
+}
+
+TEST(Rtabmap, StartNewSessionTakesTheNextMapId) {
+  Rtabmap rtabmap;
+  EXPECT_EQ(rtabmap.process(makeFrame(1)).map_id, 0);
+  rtabmap.startNewSession();
+  EXPECT_EQ(rtabmap.process(makeFrame(2)).map_id, 1);
+  rtabmap.startNewSession();
+  rtabmap.startNewSession();  // An empty session is not started twice.
+  EXPECT_EQ(rtabmap.process(makeFrame(3)).map_id, 2);
+  EXPECT_EQ(rtabmap.storage().sessions().size(), 3U);
+}
+
+TEST(Rtabmap, RefusesANullOrReadOnlyLongTermMemory) {
+  EXPECT_THROW(Rtabmap(RtabmapOptions{}, nullptr), LogicError);
+  const testing::TemporaryDirectory folder;
+  const std::string path = folder.file("map.db");
+  { storage::SqliteStorage create(path); }
+  storage::SqliteStorageOptions read_only;
+  read_only.read_only = true;
+  EXPECT_THROW(Rtabmap(RtabmapOptions{}, std::make_unique<storage::SqliteStorage>(path, read_only)),
+               LogicError);
+}
+
+TEST(Rtabmap, WritesThroughAnAsynchronousStorage) {
+  const testing::TemporaryDirectory folder;
+  RtabmapOptions options;
+  options.storage.database_path = folder.file("map.db");
+  options.storage.async_writes = true;
+  {
+    Rtabmap rtabmap(options);
+    for (int i = 1; i <= 4; ++i) rtabmap.process(makeFrame(i));
+  }
+  const storage::SqliteStorage stored(options.storage.database_path);
+  EXPECT_EQ(stored.statistics().size(), 4U);
+  EXPECT_TRUE(stored.resumeState().has_value());
+}
+
+TEST(Rtabmap, AMissingDatabaseFolderIsAnIoErrorNamingThePath) {
+  RtabmapOptions options;
+  options.storage.database_path = "/nonexistent-folder-for-engram/map.db";
+  try {
+    Rtabmap rtabmap(options);
+    FAIL() << "no error";
+  } catch (const IoError& error) {
+    EXPECT_NE(std::string(error.what()).find("/nonexistent-folder-for-engram/map.db"), std::string::npos)
+        << error.what();
+  }
 }
 
 }  // namespace

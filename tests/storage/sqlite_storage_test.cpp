@@ -592,10 +592,21 @@ void reportBenchmark(const std::vector<BenchmarkFrame>& frames, int count, const
   const double kib_per_node = static_cast<double>(fs::file_size(path)) / 1024.0 / count;
   double total = 0.0;
   for (double time : times_ms) total += time;
+  // Where the bytes are: image, depth, per-node features, words (KiB per node).
+  const std::vector<std::string> parts = sqlite::queryRows(
+      path,
+      "SELECT (SELECT sum(length(image)) FROM sensor_data), (SELECT sum(length(depth)) FROM "
+      "sensor_data), (SELECT sum(length(word_ids) + length(keypoints) + ifnull(length(points), 0) "
+      "+ ifnull(length(descriptors), 0)) FROM features), (SELECT sum(length(descriptor)) FROM "
+      "words)")[0];
   std::cout << "[storage benchmark] " << (async ? "AsyncStorage(SqliteStorage)" : "SqliteStorage")
             << " images " << format << ": " << count << " frames, " << kib_per_node
-            << " KiB/node, write() mean " << total / count << " ms, median " << median(times_ms)
-            << " ms" << (async ? ", final flush " + std::to_string(flush_ms) + " ms" : "") << "\n";
+            << " KiB/node (image " << std::stod(parts[0]) / 1024.0 / count << ", depth "
+            << std::stod(parts[1]) / 1024.0 / count << ", features "
+            << std::stod(parts[2]) / 1024.0 / count << ", words "
+            << std::stod(parts[3]) / 1024.0 / count << "), write() mean " << total / count
+            << " ms, median " << median(times_ms) << " ms"
+            << (async ? ", final flush " + std::to_string(flush_ms) + " ms" : "") << "\n";
   ::testing::Test::RecordProperty((format + (async ? "_async" : "") + "_kib_per_node").c_str(),
                                   std::to_string(kib_per_node));
   ::testing::Test::RecordProperty((format + (async ? "_async" : "") + "_ms_per_write").c_str(),

@@ -8,11 +8,20 @@
 
 namespace engram::storage {
 
-/// Decorates a storage: write() queues the batch and returns; one background thread applies
-/// the batches in order. Every load first waits for the queue to drain (flush()), so reads
-/// always see every write issued before them. A write that fails in the background is
-/// rethrown by the next call (write, flush or load); batches after it are not applied.
-/// The destructor drains the queue. Calls must come from one thread at a time.
+/// Decorates a storage: write() deep-copies the batch (images, depth and descriptors too, so
+/// the caller may reuse its buffers at once), queues it and returns; one background thread
+/// applies the batches in order. Every load first waits for the queue to drain (flush()), so
+/// reads always see every write issued before them; loads and background writes never run
+/// on the backend at the same time, so it need not be thread-safe.
+///
+/// Failures: the exception of a write that fails in the background (its own type, e.g.
+/// LogicError for a refused batch, IoError from SQLite) is rethrown once, by the next call
+/// (write, flush or load). The batches queued behind the failed one are dropped, and so is
+/// the batch of a write() that rethrows; later writes are applied again. A write() on a
+/// read-only backend throws LogicError at once.
+///
+/// The destructor drains the queue and joins the thread; it never throws (a failure nobody
+/// was told of is logged at LogLevel::kError). Calls must come from one thread at a time.
 class ENGRAM_EXPORT AsyncStorage final : public Storage {
  public:
   /// Precondition: `backend` is not null (checked).
@@ -38,7 +47,8 @@ class ENGRAM_EXPORT AsyncStorage final : public Storage {
   bool readOnly() const override;
   std::string describe() const override;
 
-  /// The wrapped storage. Call flush() first to see every write.
+  /// The wrapped storage. Call flush() first to see every write, and do not write() while
+  /// using it: the background thread may be writing to it.
   const Storage& backend() const;
 
  private:
