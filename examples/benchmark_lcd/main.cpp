@@ -103,11 +103,13 @@ cv::Mat transformForPass(const cv::Mat& image, int pass) {
   return result;
 }
 
-constexpr int kStages = 6;
-constexpr std::array<const char*, kStages> kStageNames = {"total",      "features",  "memory",
-                                                          "likelihood", "posterior", "hypothesis"};
+constexpr int kStages = 9;
+constexpr std::array<const char*, kStages> kStageNames = {
+    "total",      "features",  "memory",   "likelihood", "posterior",
+    "hypothesis", "retrieval", "transfer", "storage"};
 std::array<double, kStages> stageTimes(const engram::StageTimes& t) {
-  return {t.total_ms, t.features_ms, t.memory_ms, t.likelihood_ms, t.posterior_ms, t.hypothesis_ms};
+  return {t.total_ms,      t.features_ms,  t.memory_ms,   t.likelihood_ms, t.posterior_ms,
+          t.hypothesis_ms, t.retrieval_ms, t.transfer_ms, t.storage_ms};
 }
 
 struct Bucket {
@@ -146,7 +148,7 @@ int run(const Arguments& arguments) {
   if (arguments.csv_path) {
     csv = std::fopen(arguments.csv_path->c_str(), "w");
     if (csv == nullptr) throw engram::IoError(*arguments.csv_path, "cannot open for writing");
-    std::fprintf(csv, "frame,pass,image,wm_size,dictionary_size,words,loop_frame");
+    std::fprintf(csv, "frame,pass,image,wm_size,ltm_size,dictionary_size,words,loop_frame");
     for (const char* name : kStageNames) std::fprintf(csv, ",%s_ms", name);
     std::fprintf(csv, "\n");
   }
@@ -175,8 +177,9 @@ int run(const Arguments& arguments) {
       }
       bucket.dictionary_size = last.dictionary_size;
       if (csv != nullptr) {
-        std::fprintf(csv, "%lld,%d,%zu,%zu,%zu,%zu,%lld", static_cast<long long>(data.id), pass,
-                     image + 1, last.working_memory_size, last.dictionary_size, last.words,
+        std::fprintf(csv, "%lld,%d,%zu,%zu,%zu,%zu,%zu,%lld", static_cast<long long>(data.id),
+                     pass, image + 1, last.working_memory_size, last.long_term_memory_size,
+                     last.dictionary_size, last.words,
                      static_cast<long long>(loop != nullptr ? loop->frame_id : 0));
         for (const double time : times) std::fprintf(csv, ",%.4f", time);
         std::fprintf(csv, "\n");
@@ -186,9 +189,10 @@ int run(const Arguments& arguments) {
   if (csv != nullptr && std::fclose(csv) != 0) {
     throw engram::IoError(*arguments.csv_path, "write failed");
   }
-  std::printf("%zu frames (%d passes x %zu images), %zu loop closures, WM %zu, dictionary %zu\n",
-              rtabmap.framesProcessed(), arguments.passes, images.size(), loop_closures,
-              last.working_memory_size, last.dictionary_size);
+  std::printf(
+      "%zu frames (%d passes x %zu images), %zu loop closures, WM %zu, LTM %zu, dictionary %zu\n",
+      rtabmap.framesProcessed(), arguments.passes, images.size(), loop_closures,
+      last.working_memory_size, last.long_term_memory_size, last.dictionary_size);
   std::printf("times in ms per frame, by WM size after the frame\n");
   printTable(buckets, arguments.bucket);
   return 0;

@@ -3,7 +3,7 @@
 //   engram-inspect [--process] [--quiet-errors] PATH...
 //
 // PATH may be a file (pose graph .g2o/.graph, CARMEN log .clf/.log[.gz|.bz2], TUM or KITTI
-// trajectory .txt, loop-closure ground-truth image *_GT.*) or a folder (TUM RGB-D layout with
+// trajectory .txt, loop-closure ground-truth image *_GT.*, Engram database .db) or a folder (TUM RGB-D layout with
 // rgb.txt, a folder of images, or any folder, searched recursively). With --process, every
 // image sequence is also fed frame by frame through engram::Rtabmap::process().
 #include <engram/core/errors.hpp>
@@ -15,6 +15,7 @@
 #include <engram/io/trajectory_io.hpp>
 #include <engram/io/tum_rgbd.hpp>
 #include <engram/rtabmap.hpp>
+#include <engram/storage/sqlite_storage.hpp>
 #include <engram/version.hpp>
 
 #include <algorithm>
@@ -121,6 +122,33 @@ void inspectRgbd(const fs::path& folder) {
               dataset.size(), with_depth, with_truth);
 }
 
+// An Engram database, opened read-only: what the map holds and what its frames did.
+void inspectDatabase(const fs::path& file) {
+  engram::storage::SqliteStorageOptions options;
+  options.read_only = true;
+  const engram::storage::SqliteStorage database(file.string(), options);
+  using engram::storage::MemoryLocation;
+  const std::vector<engram::storage::FrameStatistics> frames = database.statistics();
+  std::size_t loop_closures = 0;
+  double total_ms = 0.0;
+  double max_ms = 0.0;
+  for (const engram::storage::FrameStatistics& frame : frames) {
+    loop_closures += frame.loop_closure_id != engram::kInvalidNodeId;
+    total_ms += frame.total_ms;
+    max_ms = std::max(max_ms, frame.total_ms);
+  }
+  std::printf("database    %-48s schema %d, %zu sessions, %lld nodes (WM %zu, STM %zu, LTM %zu), %lld words\n",
+              file.string().c_str(), database.schemaVersion(), database.sessions().size(),
+              static_cast<long long>(database.nodeCount()),
+              database.nodesIn(MemoryLocation::kWorking).size(),
+              database.nodesIn(MemoryLocation::kShortTerm).size(),
+              database.nodesIn(MemoryLocation::kLongTerm).size(),
+              static_cast<long long>(database.wordCount()));
+  if (frames.empty()) return;
+  std::printf("            %-48s %zu frames, %zu loop closures, %.1f ms mean, %.1f ms max\n", "",
+              frames.size(), loop_closures, total_ms / static_cast<double>(frames.size()), max_ms);
+}
+
 void inspect(const fs::path& path, Settings& settings);
 
 // A folder: a TUM RGB-D layout, an image sequence, or a container searched recursively.
@@ -148,6 +176,7 @@ void inspectFile(const fs::path& file) {
     if (endsWith(name, suffix)) return inspectCarmen(file);
   }
   if (name.find("_GT.") != std::string::npos) return inspectGroundTruth(file);
+  if (endsWith(name, ".db")) return inspectDatabase(file);
   if (endsWith(name, ".txt")) {
     const std::size_t fields = firstLineFieldCount(file);
     if (fields == 8 || fields == 12) return inspectTrajectory(file, fields);

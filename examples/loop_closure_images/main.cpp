@@ -218,15 +218,16 @@ RunSummary run(const Arguments& arguments) {
   return summary;
 }
 
-// The ground truth of the sequence repeated `passes` times: frame i of one pass closes a loop
-// with frame i of every other pass (the same image) and with the ground-truth loops of i.
+// The ground truth of the sequence repeated `passes` times: frame i of a pass closes a loop with
+// frame i of every earlier pass (the same image) and with the ground-truth loops of i in this
+// pass and the earlier ones (only the past can be recognised).
 engram::io::LoopClosureGroundTruth repeatGroundTruth(const engram::io::LoopClosureGroundTruth& once,
                                                      int passes) {
   if (passes == 1) return once;
   const int n = once.matrix().rows;
   cv::Mat matrix = cv::Mat::zeros(n * passes, n * passes, CV_8UC1);
   for (int a = 0; a < passes; ++a) {
-    for (int b = 0; b < passes; ++b) {
+    for (int b = 0; b <= a; ++b) {
       cv::Mat block = matrix(cv::Rect(b * n, a * n, n, n));
       once.matrix().copyTo(block);
       if (a != b) block.diag().setTo(255);

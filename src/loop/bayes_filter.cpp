@@ -95,8 +95,15 @@ PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot
                              const std::vector<double>& coefficients,
                              const NeighborhoodFunction& neighborhood) {
   const int max_depth = static_cast<int>(coefficients.size()) - 2;
-  std::map<NodeId, int> depths = neighborhood(place, max_depth);
-  depths[place] = 0;  // The place itself is at depth 0 even if the function omitted it.
+  Neighborhood depths = neighborhood(place, max_depth);
+  // The place itself is at depth 0 even if the function omitted it.
+  const auto self = std::lower_bound(depths.begin(), depths.end(), std::make_pair(place, 0),
+                                     [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (self != depths.end() && self->first == place) {
+    self->second = 0;
+  } else {
+    depths.insert(self, {place, 0});
+  }
   PredictionColumn column;
   column.visited.reserve(depths.size());
   column.places.reserve(depths.size());
@@ -104,7 +111,9 @@ PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot
   double diagonal = 0.0;  // The place's own mass plus that of its neighbours outside WM.
   double place_sum = 0.0;
   for (const auto& [node, depth] : depths) {
-    column.visited.push_back(node);  // std::map keys: already sorted.
+    ENGRAM_CHECK(column.visited.empty() || column.visited.back() < node, "neighbourhood of ", place,
+                 " is not sorted by node id at node ", node);
+    column.visited.push_back(node);
     ENGRAM_CHECK(depth >= 0, "neighbourhood of ", place, " lists node ", node, " at depth ", depth);
     if (depth > max_depth) continue;  // Beyond the coefficients: no transition.
     const double probability = coefficients[static_cast<std::size_t>(depth) + 1];

@@ -339,14 +339,19 @@ NodeId Memory::lastNodeId() const {
 
 MapId Memory::currentMapId() const { return impl_->map_id; }
 
-namespace {
-
-// Depths of the nodes reached so far, indexed by node id: ids are dense (1 .. next_id - 1), so
-// a flat array replaces the per-call tree of the former 0-1 BFS.
-struct BreadthFirstState {
-  std::vector<int> depth_by_id;  // -1: not reached yet
-  std::vector<NodeId> reached;   // in order of discovery
-  bool reach(NodeId node, int depth) {
+// Level-synchronous BFS: loop-closure links join nodes at the same depth (the places are the
+// same), so each level is first closed over them, then expanded through neighbour links
+// (depth + 1). Every node is thus reached first at its shortest depth, like the 0-1 BFS it
+// replaces. The depths live in a scratch array indexed by node id, reset after each call, so a
+// call allocates only its result.
+std::vector<std::pair<NodeId, int>> Memory::neighborhood(NodeId id, int max_depth) const {
+  std::vector<std::pair<NodeId, int>> depths;
+  if (!impl_->nodes.count(id)) return depths;
+  std::vector<int>& depth_by_id = impl_->scratch_depths;
+  depth_by_id.resize(static_cast<std::size_t>(impl_->next_id), -1);
+  std::vector<NodeId>& reached = impl_->scratch_reached;
+  reached.clear();
+  const auto reach = [&](NodeId node, int depth) {
     ENGRAM_CHECK(node > 0 && node < static_cast<NodeId>(depth_by_id.size()), "link to node ", node,
                  " outside the id range");
     int& known = depth_by_id[static_cast<std::size_t>(node)];
@@ -354,28 +359,12 @@ struct BreadthFirstState {
     known = depth;
     reached.push_back(node);
     return true;
-  }
-};
-
-}  // namespace
-
-// Level-synchronous BFS: loop-closure links join nodes at the same depth (the places are the
-// same), so each level is first closed over them, then expanded through neighbour links
-// (depth + 1). Every node is thus reached first at its shortest depth, like the 0-1 BFS it
-// replaces.
-std::map<NodeId, int> Memory::neighborhood(NodeId id, int max_depth) const {
-  std::map<NodeId, int> depths;
-  if (!impl_->nodes.count(id)) return depths;
-  BreadthFirstState state;
-  state.depth_by_id.assign(static_cast<std::size_t>(impl_->next_id), -1);
-  state.reach(id, 0);
-  const auto& adjacency = impl_->adjacency_by_id;
-  const auto links_of = [&adjacency](NodeId node) -> const auto& {
-    return adjacency[static_cast<std::size_t>(node)];
   };
+  const auto& adjacency = impl_->adjacency_by_id;
   const auto in_ram = [this](NodeId node) {
     return impl_->node_by_id[static_cast<std::size_t>(node)] != nullptr;
   };
+  reach(id, 0);
   std::vector<NodeId> level;
   std::vector<NodeId> pending{id};
   for (int depth = 0; !pending.empty(); ++depth) {
@@ -384,31 +373,38 @@ std::map<NodeId, int> Memory::neighborhood(NodeId id, int max_depth) const {
       const NodeId current = pending.back();
       pending.pop_back();
       level.push_back(current);
-      for (const auto& [other, loop_closure] : links_of(current)) {
+      for (const auto& [other, loop_closure] : adjacency[static_cast<std::size_t>(current)]) {
         // Outside RAM: listed, not expanded.
-        if (loop_closure && state.reach(other, depth) && in_ram(other)) pending.push_back(other);
+        if (loop_closure && reach(other, depth) && in_ram(other)) pending.push_back(other);
       }
     }
     if (depth + 1 > max_depth) break;
     for (NodeId current : level) {
-      for (const auto& [other, loop_closure] : links_of(current)) {
-        const bool reached = !loop_closure && state.reach(other, depth + 1);
-        if (reached && in_ram(other)) pending.push_back(other);
+      for (const auto& [other, loop_closure] : adjacency[static_cast<std::size_t>(current)]) {
+        const bool reached_now = !loop_closure && reach(other, depth + 1);
+        if (reached_now && in_ram(other)) pending.push_back(other);
       }
     }
   }
-  // The result in id order: scanning the id range beats sorting once many nodes are reached.
-  const std::size_t id_count = state.depth_by_id.size();
-  if (state.reached.size() * 8 < id_count) {
-    std::sort(state.reached.begin(), state.reached.end());
-  } else {
-    state.reached.clear();
-    for (std::size_t node = 1; node < id_count; ++node) {
-      if (state.depth_by_id[node] >= 0) state.reached.push_back(static_cast<NodeId>(node));
+  depths.reserve(reached.size());
+  const auto [lowest, highest] = std::minmax_element(reached.begin(), reached.end());
+  const std::size_t first = static_cast<std::size_t>(*lowest);
+  const std::size_t last = static_cast<std::size_t>(*highest);
+  if (reached.size() * 8 >= last - first + 1) {
+    // Dense: scanning the id range beats sorting (loop-dense maps reach thousands of nodes).
+    for (std::size_t node = first; node <= last; ++node) {
+      int& depth = depth_by_id[node];
+      if (depth < 0) continue;
+      depths.emplace_back(static_cast<NodeId>(node), depth);
+      depth = -1;  // Clean for the next call.
     }
+    return depths;
   }
-  for (NodeId node : state.reached) {
-    depths.emplace_hint(depths.end(), node, state.depth_by_id[static_cast<std::size_t>(node)]);
+  std::sort(reached.begin(), reached.end());
+  for (NodeId node : reached) {
+    int& depth = depth_by_id[static_cast<std::size_t>(node)];
+    depths.emplace_back(node, depth);
+    depth = -1;
   }
   return depths;
 }

@@ -41,6 +41,9 @@ struct Memory::Impl {
   std::vector<NodeId> short_term;             // oldest first
   std::vector<NodeId> working;                // by time of entry, oldest first
   std::set<NodeId> changed;
+  // neighborhood()'s scratch: depth by node id (-1: not reached) and the nodes it reached.
+  mutable std::vector<int> scratch_depths;
+  mutable std::vector<NodeId> scratch_reached;
   NodeId next_id = 1;
   MapId map_id = 0;
   std::int64_t next_wm_order = 1;

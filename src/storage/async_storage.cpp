@@ -37,7 +37,7 @@ FrameBatch deepCopy(const FrameBatch& batch) {
 // in loads), so the backend itself need not be thread-safe.
 struct AsyncStorage::Impl {
   std::unique_ptr<Storage> backend;
-  bool read_only = false;  // constant after construction
+  bool read_only = false;   // constant after construction
   std::string description;  // constant after construction
 
   std::mutex backend_mutex;
@@ -127,7 +127,8 @@ AsyncStorage::~AsyncStorage() {
       log(LogLevel::kError,
           impl_->description + ": a background write failed and was not reported: " + error.what());
     } catch (...) {
-      log(LogLevel::kError, impl_->description + ": a background write failed and was not reported");
+      log(LogLevel::kError,
+          impl_->description + ": a background write failed and was not reported");
     }
   }
 }
@@ -144,7 +145,9 @@ void AsyncStorage::write(const FrameBatch& batch) {
   impl_->work_available.notify_one();
 }
 
-void AsyncStorage::flush() { impl_->flush(); }
+void AsyncStorage::flush() {
+  impl_->flush();
+}
 
 std::optional<NodeRecord> AsyncStorage::loadNode(NodeId id) const {
   return impl_->load([&](const Storage& backend) { return backend.loadNode(id); });
@@ -194,10 +197,16 @@ std::optional<ResumeState> AsyncStorage::resumeState() const {
   return impl_->load([](const Storage& backend) { return backend.resumeState(); });
 }
 
-bool AsyncStorage::readOnly() const { return impl_->read_only; }
+bool AsyncStorage::readOnly() const {
+  return impl_->read_only;
+}
 
-std::string AsyncStorage::describe() const { return impl_->description; }
+std::string AsyncStorage::describe() const {
+  return impl_->description;
+}
 
-const Storage& AsyncStorage::backend() const { return *impl_->backend; }
+const Storage& AsyncStorage::backend() const {
+  return *impl_->backend;
+}
 
 }  // namespace engram::storage

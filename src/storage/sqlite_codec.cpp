@@ -14,7 +14,8 @@ namespace {
 
 // The blobs are little-endian on every host; on the little-endian hosts the library targets
 // (x86-64, AArch64) encoding is a plain memcpy.
-#if defined(__BYTE_ORDER__) && defined(__ORDER_BIG_ENDIAN__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+#if defined(__BYTE_ORDER__) && defined(__ORDER_BIG_ENDIAN__) && \
+    __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
 constexpr bool kBigEndianHost = true;
 #else
 constexpr bool kBigEndianHost = false;
@@ -130,7 +131,9 @@ Transform decodeTransform(std::string_view bytes) {
   return transform;
 }
 
-Bytes encodeMatrix6(const Matrix6d& matrix) { return encodeRowMajor(matrix); }
+Bytes encodeMatrix6(const Matrix6d& matrix) {
+  return encodeRowMajor(matrix);
+}
 
 Matrix6d decodeMatrix6(std::string_view bytes) {
   requireSize(bytes, 36 * sizeof(double), "information");
@@ -154,7 +157,7 @@ std::vector<WordId> decodeWordIds(std::string_view bytes) {
   return ids;
 }
 
-constexpr std::size_t kKeypointBytes = 7 * 4;
+constexpr std::size_t kKeypointBytes = 7 * sizeof(float);  // 5 float32 + 2 int32
 
 Bytes encodeKeypoints(const std::vector<cv::KeyPoint>& keypoints) {
   Bytes out;
@@ -177,7 +180,8 @@ std::vector<cv::KeyPoint> decodeKeypoints(std::string_view bytes) {
     std::int32_t ints[2];
     reader.read(floats, 5);
     reader.read(ints, 2);
-    keypoint = cv::KeyPoint(floats[0], floats[1], floats[2], floats[3], floats[4], ints[0], ints[1]);
+    keypoint =
+        cv::KeyPoint(floats[0], floats[1], floats[2], floats[3], floats[4], ints[0], ints[1]);
   }
   return keypoints;
 }

@@ -17,7 +17,9 @@ Statement::Statement(Connection& connection, std::string_view sql) : connection_
   }
 }
 
-Statement::~Statement() { sqlite3_finalize(statement_); }
+Statement::~Statement() {
+  sqlite3_finalize(statement_);
+}
 
 void Statement::bindInteger(int index, std::int64_t value) {
   connection_.check(sqlite3_bind_int64(statement_, index, value), "bind");
@@ -28,9 +30,9 @@ void Statement::bindReal(int index, double value) {
 }
 
 void Statement::bindText(int index, std::string_view text) {
-  connection_.check(sqlite3_bind_text64(statement_, index, text.data(), text.size(), SQLITE_STATIC,
-                                        SQLITE_UTF8),
-                    "bind");
+  connection_.check(
+      sqlite3_bind_text64(statement_, index, text.data(), text.size(), SQLITE_STATIC, SQLITE_UTF8),
+      "bind");
 }
 
 void Statement::bindBlob(int index, const void* data, std::size_t size) {
@@ -48,7 +50,8 @@ bool Statement::step() {
   const int code = sqlite3_step(statement_);
   if (code == SQLITE_ROW) return true;
   if (code == SQLITE_DONE) return false;
-  connection_.fail(code, "cannot run \"" + std::string(sqlite3_sql(statement_)).substr(0, 60) + "\"");
+  connection_.fail(code,
+                   "cannot run \"" + std::string(sqlite3_sql(statement_)).substr(0, 60) + "\"");
 }
 
 void Statement::run() {
@@ -65,9 +68,13 @@ bool Statement::isNull(int column) const {
   return sqlite3_column_type(statement_, column) == SQLITE_NULL;
 }
 
-std::int64_t Statement::integer(int column) const { return sqlite3_column_int64(statement_, column); }
+std::int64_t Statement::integer(int column) const {
+  return sqlite3_column_int64(statement_, column);
+}
 
-double Statement::real(int column) const { return sqlite3_column_double(statement_, column); }
+double Statement::real(int column) const {
+  return sqlite3_column_double(statement_, column);
+}
 
 std::string Statement::text(int column) const {
   const unsigned char* text = sqlite3_column_text(statement_, column);

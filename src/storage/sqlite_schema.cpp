@@ -182,8 +182,9 @@ int inspect(const std::string& path, bool verify) {
     version = static_cast<int>(connection->queryInteger("PRAGMA user_version"));
     // A blank SQLite file (no table, no id, no version) is adopted like an empty file.
     if (application_id != kApplicationId && (application_id != 0 || tables > 0 || version != 0)) {
-      throw IoError(path, "not an Engram database (application_id " + std::to_string(application_id) +
-                              ", expected " + std::to_string(kApplicationId) + ")");
+      throw IoError(path, "not an Engram database (application_id " +
+                              std::to_string(application_id) + ", expected " +
+                              std::to_string(kApplicationId) + ")");
     }
     if (version > currentSchemaVersion()) {
       throw IoError(path, "schema version " + std::to_string(version) +
@@ -260,7 +261,9 @@ const std::vector<Migration>& migrations() {
   return list;
 }
 
-int currentSchemaVersion() { return migrations().back().version; }
+int currentSchemaVersion() {
+  return migrations().back().version;
+}
 
 std::unique_ptr<Connection> openDatabase(const std::string& path, bool read_only, bool verify) {
   namespace fs = std::filesystem;
@@ -275,26 +278,28 @@ std::unique_ptr<Connection> openDatabase(const std::string& path, bool read_only
   const int version = exists && !empty ? inspect(path, verify) : 0;
   if (read_only) {
     if (version < currentSchemaVersion()) {
-      throw IoError(path, "schema version " + std::to_string(version) + " is older than this library's " +
+      throw IoError(path, "schema version " + std::to_string(version) +
+                              " is older than this library's " +
                               std::to_string(currentSchemaVersion()) +
                               ": open it read-write once to migrate it");
     }
     // Not the immutable validating connection: this one must see a writer's later commits.
     return std::make_unique<Connection>(path, SQLITE_OPEN_READONLY);
   }
-  auto connection =
-      std::make_unique<Connection>(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  auto connection = std::make_unique<Connection>(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   configureWriter(*connection);
   migrate(*connection, version, currentSchemaVersion());
   return connection;
 }
 
 void createDatabaseAtVersion(const std::string& path, int version) {
-  ENGRAM_CHECK(version >= 1 && version <= currentSchemaVersion(), "createDatabaseAtVersion: version ",
-               version, " not in [1, ", currentSchemaVersion(), "]");
+  ENGRAM_CHECK(version >= 1 && version <= currentSchemaVersion(),
+               "createDatabaseAtVersion: version ", version, " not in [1, ", currentSchemaVersion(),
+               "]");
   std::error_code error;
-  ENGRAM_CHECK(!std::filesystem::exists(path, error) || std::filesystem::file_size(path, error) == 0,
-               "createDatabaseAtVersion: ", path, " is not a new file");
+  ENGRAM_CHECK(
+      !std::filesystem::exists(path, error) || std::filesystem::file_size(path, error) == 0,
+      "createDatabaseAtVersion: ", path, " is not a new file");
   Connection connection(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   configureWriter(connection);
   migrate(connection, 0, version);

@@ -17,7 +17,7 @@ struct StatisticsColumn {
   const char* name;
   StatisticsMember member;
 };
-const std::array<StatisticsColumn, 24> kStatisticsColumns = {{
+constexpr std::array<StatisticsColumn, 24> kStatisticsColumns = {{
     {"frame_index", &FrameStatistics::frame_index},
     {"frame_id", &FrameStatistics::frame_id},
     {"stamp", &FrameStatistics::stamp},

@@ -177,10 +177,11 @@ void SqliteStorage::Impl::check(const FrameBatch& batch) const {
     ENGRAM_CHECK(word.id > 0 && word.descriptor.rows == 1, "SqliteStorage::write: word ", word.id,
                  " needs an id > 0 and one descriptor row");
     ENGRAM_CHECK(!codec::descriptorTypeName(word.descriptor.type()).empty(),
-                 "SqliteStorage::write: word ", word.id, ": descriptor must be CV_8UC1 or CV_32FC1");
-    ENGRAM_CHECK(!exists("SELECT 1 FROM words WHERE id = ?1", word.id) &&
-                     batch_words.insert(word.id).second,
-                 "SqliteStorage::write: word ", word.id, " already exists");
+                 "SqliteStorage::write: word ", word.id,
+                 ": descriptor must be CV_8UC1 or CV_32FC1");
+    ENGRAM_CHECK(
+        !exists("SELECT 1 FROM words WHERE id = ?1", word.id) && batch_words.insert(word.id).second,
+        "SqliteStorage::write: word ", word.id, " already exists");
   }
   if (batch.new_session) {
     ENGRAM_CHECK(!exists("SELECT 1 FROM sessions WHERE map_id = ?1", batch.new_session->map_id),
@@ -198,7 +199,8 @@ void SqliteStorage::Impl::check(const FrameBatch& batch) const {
                          "max(from_id, to_id) = ?2",
                          pair.first, pair.second) &&
                      batch_links.insert(pair).second,
-                 "SqliteStorage::write: nodes ", link.from, " and ", link.to, " are already linked");
+                 "SqliteStorage::write: nodes ", link.from, " and ", link.to,
+                 " are already linked");
   }
   for (const NodeStateUpdate& update : batch.node_updates) {
     ENGRAM_CHECK(known(update.id), "SqliteStorage::write: update of unknown node ", update.id);
@@ -213,9 +215,9 @@ void SqliteStorage::Impl::check(const FrameBatch& batch) const {
         if (node.record.id == update.id) expected = node.record.words.size();
       }
     }
-    ENGRAM_CHECK(update.words.size() == expected.value_or(0), "SqliteStorage::write: ",
-                 update.words.size(), " words for node ", update.id, " which has ",
-                 expected.value_or(0));
+    ENGRAM_CHECK(update.words.size() == expected.value_or(0),
+                 "SqliteStorage::write: ", update.words.size(), " words for node ", update.id,
+                 " which has ", expected.value_or(0));
   }
   if (batch.statistics) {
     ENGRAM_CHECK(!exists("SELECT 1 FROM frame_statistics WHERE frame_index = ?1",
@@ -342,7 +344,8 @@ void SqliteStorage::Impl::insert(const FrameBatch& batch, const std::vector<Enco
     insert.run();
   }
   Statement& insert_word = statement(
-      "INSERT INTO words (id, descriptor_type, descriptor_cols, descriptor) VALUES (?1, ?2, ?3, ?4)");
+      "INSERT INTO words (id, descriptor_type, descriptor_cols, descriptor) "
+      "VALUES (?1, ?2, ?3, ?4)");
   for (const WordRecord& word : batch.new_words) {
     // Bound without a copy: both must outlive the statement's run.
     const Bytes descriptor = codec::encodeDescriptors(word.descriptor);
@@ -359,7 +362,8 @@ void SqliteStorage::Impl::insert(const FrameBatch& batch, const std::vector<Enco
     if (batch.new_nodes[i].sensor_data) insertSensorData(batch.new_nodes[i], encoded[i]);
   }
   Statement& insert_link = statement(
-      "INSERT INTO links (from_id, to_id, kind, transform, information) VALUES (?1, ?2, ?3, ?4, ?5)");
+      "INSERT INTO links (from_id, to_id, kind, transform, information) "
+      "VALUES (?1, ?2, ?3, ?4, ?5)");
   for (const Link& link : batch.new_links) {
     const Bytes transform = codec::encodeTransform(link.transform);
     const Bytes information = codec::encodeMatrix6(link.information);
@@ -407,13 +411,17 @@ SqliteStorage::SqliteStorage(const std::string& path, const SqliteStorageOptions
 
 SqliteStorage::~SqliteStorage() = default;
 
-int SqliteStorage::currentSchemaVersion() { return sqlite::currentSchemaVersion(); }
+int SqliteStorage::currentSchemaVersion() {
+  return sqlite::currentSchemaVersion();
+}
 
 int SqliteStorage::schemaVersion() const {
   return static_cast<int>(impl_->db->queryInteger("PRAGMA user_version"));
 }
 
-const std::string& SqliteStorage::path() const { return impl_->path; }
+const std::string& SqliteStorage::path() const {
+  return impl_->path;
+}
 
 void SqliteStorage::write(const FrameBatch& batch) {
   Impl& impl = *impl_;
@@ -462,13 +470,15 @@ std::optional<NodeRecord> SqliteStorage::loadNode(NodeId id) const {
     record.keypoints = codec::decodeKeypoints(query.blob(10));
     record.points = codec::decodePoints3(query.blob(11));
     if (!query.isNull(12)) {
-      record.descriptors =
-          codec::decodeDescriptors(query.blob(14), query.text(12), static_cast<int>(query.integer(13)));
+      record.descriptors = codec::decodeDescriptors(query.blob(14), query.text(12),
+                                                    static_cast<int>(query.integer(13)));
     }
   } catch (const DataError& error) {
     impl_->corrupted("node " + std::to_string(id), error);
   }
-  if (auto error = record.validate()) throw IoError(impl_->path, "database is corrupted: " + *error);
+  if (auto error = record.validate()) {
+    throw IoError(impl_->path, "database is corrupted: " + *error);
+  }
   return record;
 }
 
@@ -493,8 +503,8 @@ std::optional<SensorData> SqliteStorage::loadSensorData(NodeId id) const {
       camera.fy = query.real(7);
       camera.cx = query.real(8);
       camera.cy = query.real(9);
-      camera.image_size = cv::Size(static_cast<int>(query.integer(10)),
-                                   static_cast<int>(query.integer(11)));
+      camera.image_size =
+          cv::Size(static_cast<int>(query.integer(10)), static_cast<int>(query.integer(11)));
       camera.T_robot_camera = codec::decodeTransform(query.blob(12));
       data.camera = camera;
     }
@@ -535,7 +545,8 @@ std::vector<Link> SqliteStorage::loadLinks(NodeId id) const {
       link.transform = codec::decodeTransform(query.blob(3));
       link.information = codec::decodeMatrix6(query.blob(4));
     } catch (const DataError& error) {
-      impl_->corrupted("link " + std::to_string(link.from) + " -> " + std::to_string(link.to), error);
+      impl_->corrupted("link " + std::to_string(link.from) + " -> " + std::to_string(link.to),
+                       error);
     }
     // Stored as written; seen from the other end it is the inverse constraint.
     links.push_back(link.from == id ? link : link.inverse());
@@ -569,10 +580,10 @@ std::vector<WordRecord> SqliteStorage::loadWords(const std::vector<WordId>& ids)
 }
 
 std::vector<NodeId> SqliteStorage::nodesIn(MemoryLocation location) const {
-  Statement& query = impl_->statement(
-      location == MemoryLocation::kWorking
-          ? "SELECT id FROM nodes WHERE location = ?1 ORDER BY wm_order, id"
-          : "SELECT id FROM nodes WHERE location = ?1 ORDER BY id");
+  Statement& query =
+      impl_->statement(location == MemoryLocation::kWorking
+                           ? "SELECT id FROM nodes WHERE location = ?1 ORDER BY wm_order, id"
+                           : "SELECT id FROM nodes WHERE location = ?1 ORDER BY id");
   const StatementReset reset(query);
   query.bindInteger(1, static_cast<int>(location));
   std::vector<NodeId> ids;
@@ -632,8 +643,12 @@ std::optional<ResumeState> SqliteStorage::resumeState() const {
   return state;
 }
 
-bool SqliteStorage::readOnly() const { return impl_->options.read_only; }
+bool SqliteStorage::readOnly() const {
+  return impl_->options.read_only;
+}
 
-std::string SqliteStorage::describe() const { return impl_->path; }
+std::string SqliteStorage::describe() const {
+  return impl_->path;
+}
 
 }  // namespace engram::storage

@@ -62,7 +62,10 @@ class TestGraph {
   }
 
   NeighborhoodFunction function() {
-    return [this](NodeId node, int max_depth) { return neighborhood(node, max_depth); };
+    return [this](NodeId node, int max_depth) {
+      const std::map<NodeId, int> depths = neighborhood(node, max_depth);
+      return Neighborhood(depths.begin(), depths.end());
+    };
   }
 
   // Nodes whose neighbourhood was asked since the last call, then forgets them.

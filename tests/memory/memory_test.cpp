@@ -206,10 +206,10 @@ TEST(Memory, NeighbourhoodDepthsIgnoreLoopClosureHops) {
   link.to = 2;
   link.kind = LinkKind::kGlobalLoopClosure;
   memory.addLoopClosure(link);
-  const std::map<NodeId, int> depths = memory.neighborhood(1, 2);
+  const std::vector<std::pair<NodeId, int>> depths = memory.neighborhood(1, 2);
   // 1 -> 2 (1 hop) -> 3 (2 hops); 6 shares 2's place through the loop closure (depth 1),
-  // so 5 is at depth 2.
-  EXPECT_EQ(depths, (std::map<NodeId, int>{{1, 0}, {2, 1}, {3, 2}, {6, 1}, {5, 2}}));
+  // so 5 is at depth 2. Sorted by node.
+  EXPECT_EQ(depths, (std::vector<std::pair<NodeId, int>>{{1, 0}, {2, 1}, {3, 2}, {5, 2}, {6, 1}}));
   EXPECT_TRUE(memory.neighborhood(42, 3).empty());
 }
 

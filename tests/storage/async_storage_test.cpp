@@ -28,10 +28,10 @@ namespace {
 struct Journal {
   std::mutex mutex;
   std::condition_variable changed;
-  std::vector<NodeId> applied;  // guarded by mutex: the first new node of each applied batch
-  int attempts = 0;             // guarded by mutex: write() calls, failed ones included
-  bool gate_open = true;        // guarded by mutex: write() waits while false
-  std::set<NodeId> fail_on;     // guarded by mutex: batches (by first new node) that throw
+  std::vector<NodeId> applied;         // guarded by mutex: the first new node of each applied batch
+  int attempts = 0;                    // guarded by mutex: write() calls, failed ones included
+  bool gate_open = true;               // guarded by mutex: write() waits while false
+  std::set<NodeId> fail_on;            // guarded by mutex: batches (by first new node) that throw
   std::chrono::milliseconds delay{0};  // set before the storage is made
   std::atomic<int> writing{0};
   std::atomic<bool> load_during_write{false};
@@ -253,7 +253,7 @@ TEST(AsyncStorage, AFailureIsRethrownOnceAndTheBatchesQueuedBehindItAreDropped) 
   }
   EXPECT_EQ(fixture.journal->appliedSoFar(), range(1, 2));
   EXPECT_EQ(fixture.journal->attemptsSoFar(), 3);  // 4, 5 and 6 never reached the backend
-  EXPECT_NO_THROW(fixture.storage->flush());  // reported once
+  EXPECT_NO_THROW(fixture.storage->flush());       // reported once
   EXPECT_EQ(fixture.storage->nodeCount(), 2);
   fixture.journal->failOn({});
   fixture.storage->write(nodeBatch(3));  // writing goes on after the report
@@ -264,11 +264,27 @@ TEST(AsyncStorage, AFailureIsRethrownOnceAndTheBatchesQueuedBehindItAreDropped) 
 TEST(AsyncStorage, AFailureIsRethrownByTheNextWriteWhichIsNotApplied) {
   AsyncFixture fixture;
   fixture.journal->failOn({1});
+  fixture.journal->setGate(false);
   fixture.storage->write(nodeBatch(1));
+  fixture.storage->write(nodeBatch(2));  // queued behind the failing batch
+  fixture.journal->setGate(true);
   ASSERT_TRUE(fixture.journal->waitForAttempts(1));
-  EXPECT_THROW(fixture.storage->write(nodeBatch(2)), IoError);
-  fixture.storage->flush();
+  // The worker records the failure just after the backend returns: a write() issued before
+  // that is queued and dropped with the rest, the first one after it rethrows.
+  bool rethrown = false;
+  for (int attempt = 0; attempt < 1000 && !rethrown; ++attempt) {
+    try {
+      fixture.storage->write(nodeBatch(3));
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    } catch (const IoError& error) {
+      rethrown = true;
+      EXPECT_NE(std::string(error.what()).find("disk full at node 1"), std::string::npos);
+    }
+  }
+  EXPECT_TRUE(rethrown);
+  EXPECT_NO_THROW(fixture.storage->flush());
   EXPECT_TRUE(fixture.journal->appliedSoFar().empty());
+  EXPECT_EQ(fixture.journal->attemptsSoFar(), 1);  // batch 2 and every early 3 were dropped
 }
 
 TEST(AsyncStorage, AFailureIsRethrownByTheNextLoad) {
@@ -301,7 +317,9 @@ TEST(AsyncStorage, TheDestructorLogsAnUnreportedFailureInsteadOfThrowing) {
     AsyncFixture fixture;
     journal = fixture.journal;
     journal->failOn({2});
+    journal->setGate(false);  // all three queued before batch 2 can fail
     for (NodeId id = 1; id <= 3; ++id) fixture.storage->write(nodeBatch(id));
+    journal->setGate(true);
   }
   setLogSink(previous);
   EXPECT_EQ(journal->appliedSoFar(), range(1, 1));

@@ -75,11 +75,13 @@ FrameBatch frame(NodeId id, int image_rows = 48) {
   record.stamp = static_cast<double>(id);
   record.frame_id = id;
   record.label = "frame";
-  record.odometry_pose = makePlanarTransform(0.5 * id, 0.0, 0.1 * id);
+  const double position = static_cast<double>(id);
+  record.odometry_pose = makePlanarTransform(0.5 * position, 0.0, 0.1 * position);
   for (int i = 0; i < 8; ++i) {
+    const float value = static_cast<float>(i);
     record.words.push_back(id * 10 + i);
-    record.keypoints.emplace_back(1.0F + i, 2.0F * i, 5.0F, 10.0F * i, 0.5F, i % 3, -1);
-    record.points.emplace_back(0.1F * i, 0.2F, 1.5F);
+    record.keypoints.emplace_back(1.0F + value, 2.0F * value, 5.0F, 10.0F * value, 0.5F, i % 3, -1);
+    record.points.emplace_back(0.1F * value, 0.2F, 1.5F);
     batch.new_words.push_back({id * 10 + i, randomMat(1, 32, CV_8UC1, 7 * id + i)});
   }
   record.descriptors = randomMat(8, 32, CV_8UC1, 11 * id);
@@ -88,7 +90,8 @@ FrameBatch frame(NodeId id, int image_rows = 48) {
   data.stamp = static_cast<double>(id);
   data.image = randomMat(image_rows, 64, CV_8UC3, 13 * id);
   data.depth = randomMat(image_rows, 64, CV_16UC1, 17 * id);
-  data.camera = CameraModel{500.0, 500.0, 32.0, 24.0, cv::Size(64, image_rows), Transform::Identity()};
+  data.camera =
+      CameraModel{500.0, 500.0, 32.0, 24.0, cv::Size(64, image_rows), Transform::Identity()};
   batch.new_nodes.push_back({record, data});
   if (id > 1) {
     Link link;
@@ -176,11 +179,13 @@ TEST(SqliteStorage, StatisticsTableHasOneColumnPerField) {
   for (const auto& row : sqlite::queryRows(path, "PRAGMA table_info(frame_statistics)")) {
     columns.push_back(row[1]);
   }
+  // clang-format off
   const std::vector<std::string> expected = {
       "frame_index", "frame_id", "stamp", "node_id", "map_id", "hypothesis_id",
       "hypothesis_value", "loop_closure_id", "rehearsal_merged", "wm_size", "stm_size", "ltm_size",
       "dictionary_size", "words", "retrieved", "transferred", "features_ms", "memory_ms",
       "likelihood_ms", "posterior_ms", "hypothesis_ms", "retrieval_ms", "transfer_ms", "total_ms"};
+  // clang-format on
   EXPECT_EQ(columns, expected);
 }
 
@@ -259,27 +264,30 @@ TEST(SqliteStorage, MigratesAVersion1DatabaseKeepingItsData) {
   const std::string path = folder.file("v1.db");
   sqlite::createDatabaseAtVersion(path, 1);
   EXPECT_EQ(scalar(path, "PRAGMA user_version"), "1");
-  EXPECT_EQ(scalar(path, "SELECT count(*) FROM sqlite_master WHERE name = 'frame_statistics'"), "0");
+  EXPECT_EQ(scalar(path, "SELECT count(*) FROM sqlite_master WHERE name = 'frame_statistics'"),
+            "0");
   // What a version-1 library wrote: two nodes with features, a word, a link, sensor data.
   const Transform pose = makeTransform(1.0, 2.0, 3.0, 0.1, 0.2, 0.3);
   const std::vector<cv::KeyPoint> keypoints = {cv::KeyPoint(3.5F, 4.5F, 7.0F, 90.0F, 0.25F, 1, 2)};
   const cv::Mat word = randomMat(1, 32, CV_8UC1, 5);
   const std::string transform = hex(codec::encodeTransform(pose));
-  sqlite::executeSql(
-      path,
-      "INSERT INTO sessions VALUES (0, 12.5);"
-      "INSERT INTO nodes VALUES (1, 0, 4, 1.5, 10, 'first', " + transform + ", 0, 1, 3);"
-      "INSERT INTO nodes VALUES (2, 0, 0, 2.5, 11, '', NULL, 1, 0, 0);"
-      "INSERT INTO features VALUES (1, 1, " + hex(codec::encodeWordIds({42})) + ", " +
-          hex(codec::encodeKeypoints(keypoints)) + ", NULL, 'uint8', 32, " +
-          hex(codec::encodeDescriptors(word)) + ");"
-      "INSERT INTO features VALUES (2, 0, X'', X'', NULL, NULL, 0, NULL);"
-      "INSERT INTO words VALUES (42, 'uint8', 32, " + hex(codec::encodeDescriptors(word)) + ");"
-      "INSERT INTO links VALUES (2, 1, 'global_loop_closure', " + transform + ", " +
-          hex(codec::encodeMatrix6(Matrix6d::Identity() * 7.0)) + ");"
-      "INSERT INTO sensor_data (node_id, frame_id, stamp, scan_angle_min, scan_angle_increment, "
-      "scan_range_min, scan_range_max, scan_T_robot_laser, ground_truth) VALUES (1, 10, 1.5, 0, 0, "
-      "0, 0, " + hex(codec::encodeTransform(Transform::Identity())) + ", " + transform + ");");
+  const std::string identity = hex(codec::encodeTransform(Transform::Identity()));
+  std::string sql = "INSERT INTO sessions VALUES (0, 12.5);";
+  sql += "INSERT INTO nodes VALUES (1, 0, 4, 1.5, 10, 'first', " + transform + ", 0, 1, 3);";
+  sql += "INSERT INTO nodes VALUES (2, 0, 0, 2.5, 11, '', NULL, 1, 0, 0);";
+  sql += "INSERT INTO features VALUES (1, 1, " + hex(codec::encodeWordIds({42})) + ", " +
+         hex(codec::encodeKeypoints(keypoints)) + ", NULL, 'uint8', 32, " +
+         hex(codec::encodeDescriptors(word)) + ");";
+  sql += "INSERT INTO features VALUES (2, 0, X'', X'', NULL, NULL, 0, NULL);";
+  sql += "INSERT INTO words VALUES (42, 'uint8', 32, " + hex(codec::encodeDescriptors(word)) + ");";
+  sql += "INSERT INTO links VALUES (2, 1, 'global_loop_closure', " + transform + ", " +
+         hex(codec::encodeMatrix6(Matrix6d::Identity() * 7.0)) + ");";
+  sql +=
+      "INSERT INTO sensor_data (node_id, frame_id, stamp, scan_angle_min, "
+      "scan_angle_increment, scan_range_min, scan_range_max, scan_T_robot_laser, ground_truth) "
+      "VALUES (1, 10, 1.5, 0, 0, 0, 0, " +
+      identity + ", " + transform + ");";
+  sqlite::executeSql(path, sql);
   const std::string version_1_bytes = readBytes(path);
   {
     SqliteStorageOptions read_only;
@@ -342,8 +350,9 @@ TEST(SqliteStorage, RefusesFilesThatAreNotEngramDatabases) {
   expectRefused(short_file, "not an SQLite database");
 
   const std::string foreign = folder.file("contacts.db");
-  sqlite::executeSql(foreign, "CREATE TABLE contacts (name TEXT, phone TEXT);"
-                              "INSERT INTO contacts VALUES ('Ada', '555-0100');");
+  sqlite::executeSql(foreign,
+                     "CREATE TABLE contacts (name TEXT, phone TEXT);"
+                     "INSERT INTO contacts VALUES ('Ada', '555-0100');");
   expectRefused(foreign, "not an Engram database (application_id 0");
 
   const std::string other_application = folder.file("other.db");
@@ -372,7 +381,9 @@ TEST(SqliteStorage, RefusesACorruptedDatabase) {
   ASSERT_GT(pages, 20U);
   std::mt19937 rng(99);
   for (std::size_t page = pages / 2; page < pages / 2 + 3; ++page) {
-    for (std::size_t i = 0; i < kPage; ++i) bytes[page * kPage + i] = static_cast<char>(rng() & 0xFF);
+    for (std::size_t i = 0; i < kPage; ++i) {
+      bytes[page * kPage + i] = static_cast<char>(rng() & 0xFF);
+    }
   }
   writeBytes(path, bytes);
   expectRefused(path, "database is corrupted");
@@ -389,7 +400,8 @@ TEST(SqliteStorage, ReportsACorruptedBlobWhenLoading) {
     storage.loadNode(2);
     ADD_FAILURE() << "the truncated keypoints blob was accepted";
   } catch (const IoError& error) {
-    EXPECT_NE(std::string(error.what()).find("corrupted: node 2"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("corrupted: node 2"), std::string::npos)
+        << error.what();
   }
 }
 
@@ -451,8 +463,9 @@ TEST(SqliteStorage, AFailureInTheMiddleOfABatchRollsItBack) {
   storage.write(frame(1));
   // Fault injection from another connection: inserting a link to node 99 fails, after the
   // batch's session, words and nodes were inserted.
-  sqlite::executeSql(path, "CREATE TRIGGER injected BEFORE INSERT ON links WHEN NEW.to_id = 99 "
-                           "BEGIN SELECT RAISE(ABORT, 'injected failure'); END;");
+  sqlite::executeSql(path,
+                     "CREATE TRIGGER injected BEFORE INSERT ON links WHEN NEW.to_id = 99 "
+                     "BEGIN SELECT RAISE(ABORT, 'injected failure'); END;");
   FrameBatch batch = frame(99);
   batch.new_session = SessionRecord{1, 200.0};
   batch.new_links[0].from = 1;
@@ -462,7 +475,8 @@ TEST(SqliteStorage, AFailureInTheMiddleOfABatchRollsItBack) {
     ADD_FAILURE() << "the injected failure did not surface";
   } catch (const IoError& error) {
     EXPECT_EQ(error.path(), path);
-    EXPECT_NE(std::string(error.what()).find("injected failure"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("injected failure"), std::string::npos)
+        << error.what();
   }
   const auto expect_as_before = [](const SqliteStorage& view) {
     EXPECT_EQ(view.nodeCount(), 1);
@@ -477,7 +491,7 @@ TEST(SqliteStorage, AFailureInTheMiddleOfABatchRollsItBack) {
   };
   expect_as_before(storage);
   expect_as_before(SqliteStorage(path));  // nothing of it reached the file either
-  storage.write(frame(2));  // the connection is usable after the rollback
+  storage.write(frame(2));                // the connection is usable after the rollback
   EXPECT_EQ(storage.nodeCount(), 2);
 }
 
@@ -486,26 +500,32 @@ TEST(SqliteStorage, ReportQueriesOfTheSchemaDocumentRun) {
   const std::string path = folder.file("map.db");
   writeFrames(path, 8);
   // The examples of docs/database_schema.md ("Reports").
-  EXPECT_EQ(sqlite::queryRows(path, "SELECT frame_index, total_ms FROM frame_statistics "
-                                    "ORDER BY frame_index").size(), 8U);
-  const auto wm = sqlite::queryRows(path, "SELECT frame_index, wm_size, stm_size, ltm_size "
-                                          "FROM frame_statistics ORDER BY frame_index");
+  EXPECT_EQ(sqlite::queryRows(path,
+                              "SELECT frame_index, total_ms FROM frame_statistics "
+                              "ORDER BY frame_index")
+                .size(),
+            8U);
+  const auto wm = sqlite::queryRows(path,
+                                    "SELECT frame_index, wm_size, stm_size, ltm_size "
+                                    "FROM frame_statistics ORDER BY frame_index");
   ASSERT_EQ(wm.size(), 8U);
   EXPECT_EQ(wm[7][1], "5");
-  const auto loops = sqlite::queryRows(
-      path, "SELECT frame_index, node_id, loop_closure_id FROM frame_statistics "
-            "WHERE loop_closure_id <> 0 ORDER BY frame_index");
+  const auto loops =
+      sqlite::queryRows(path,
+                        "SELECT frame_index, node_id, loop_closure_id FROM frame_statistics "
+                        "WHERE loop_closure_id <> 0 ORDER BY frame_index");
   EXPECT_EQ(loops.size(), 2U);
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM links WHERE kind = 'neighbor'"), "7");
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM nodes WHERE location = 2"), "8");
-  const auto sizes = sqlite::queryRows(
-      path, "SELECT sum(length(image)), sum(length(depth)) FROM sensor_data");
+  const auto sizes =
+      sqlite::queryRows(path, "SELECT sum(length(image)), sum(length(depth)) FROM sensor_data");
   ASSERT_EQ(sizes.size(), 1U);
   EXPECT_GT(std::stoll(sizes[0][0]), 0);
 }
 
 TEST(SqliteCodec, BlobsAreLittleEndianAndPacked) {
-  const codec::Bytes transform = codec::encodeTransform(makeTransform(2.0, 0.0, 0.0, 0.0, 0.0, 0.0));
+  const codec::Bytes transform =
+      codec::encodeTransform(makeTransform(2.0, 0.0, 0.0, 0.0, 0.0, 0.0));
   ASSERT_EQ(transform.size(), 96U);
   // Row 0 of [R | t]: 1, 0, 0, 2; float64 1.0 is 00 00 00 00 00 00 F0 3F little-endian.
   EXPECT_EQ(transform[7], 0x3F);
@@ -536,8 +556,8 @@ double median(std::vector<double> values) {
 // Writes `count` frames like the ones of a real run (the 640x480 BGR image, its 16-bit depth,
 // 400 ORB features with 3D points, 200 new words, a neighbour link, a node update and the
 // statistics) and prints the database size per node and the time per write().
-void reportBenchmark(const std::vector<BenchmarkFrame>& frames, int count, const std::string& format,
-                     bool async) {
+void reportBenchmark(const std::vector<BenchmarkFrame>& frames, int count,
+                     const std::string& format, bool async) {
   const engram::testing::TemporaryDirectory folder;
   const std::string path = folder.file("bench.db");
   SqliteStorageOptions options;
@@ -561,7 +581,7 @@ void reportBenchmark(const std::vector<BenchmarkFrame>& frames, int count, const
         batch.new_words.push_back({next_word, source.features.descriptors.row(k)});
         record.words.push_back(next_word++);
       } else {
-        record.words.push_back(1 + (k * 7919) % (next_word - 1));
+        record.words.push_back(1 + (static_cast<WordId>(k) * 7919) % (next_word - 1));
       }
     }
     SensorData data = source.data;
@@ -581,12 +601,14 @@ void reportBenchmark(const std::vector<BenchmarkFrame>& frames, int count, const
     const auto start = std::chrono::steady_clock::now();
     storage->write(batch);
     times_ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
   }
   const auto flush_start = std::chrono::steady_clock::now();
   storage->flush();
   const double flush_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - flush_start).count();
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - flush_start)
+          .count();
   EXPECT_EQ(storage->nodeCount(), count);
   storage.reset();
   const double kib_per_node = static_cast<double>(fs::file_size(path)) / 1024.0 / count;
@@ -628,8 +650,8 @@ TEST(SqliteStorageBenchmark, RealRgbdFramesSizeAndWriteTime) {
                                   cv::IMREAD_UNCHANGED);
     ASSERT_EQ(frame.data.image.type(), CV_8UC3);
     ASSERT_EQ(frame.data.depth.type(), CV_16UC1);
-    frame.data.camera = CameraModel{518.0, 519.0, 325.5, 253.5, frame.data.image.size(),
-                                    Transform::Identity()};
+    frame.data.camera =
+        CameraModel{518.0, 519.0, 325.5, 253.5, frame.data.image.size(), Transform::Identity()};
     frame.features = extractor.extract(frame.data);
     ASSERT_GT(frame.features.descriptors.rows, 300);
     frames.push_back(std::move(frame));

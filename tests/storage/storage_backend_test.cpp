@@ -58,6 +58,7 @@ struct AsyncSqliteBackend {
 
 struct BackendNames {
   template <typename Backend>
+  // NOLINTNEXTLINE(readability-identifier-naming): the name gtest calls
   static std::string GetName(int /*index*/) {
     return Backend::kName;
   }
@@ -74,7 +75,8 @@ cv::Mat randomMat(int rows, int cols, int type, double low, double high, std::ui
 
 // A node with `count` features: words, keypoints with every field set, 3D points (one NaN,
 // as for a keypoint without depth) and descriptors of `descriptor_type`.
-NodeRecord makeRecord(NodeId id, int count, int descriptor_type = CV_8UC1, bool with_points = true) {
+NodeRecord makeRecord(NodeId id, int count, int descriptor_type = CV_8UC1,
+                      bool with_points = true) {
   NodeRecord record;
   record.id = id;
   record.map_id = static_cast<MapId>(id % 3);
@@ -82,15 +84,17 @@ NodeRecord makeRecord(NodeId id, int count, int descriptor_type = CV_8UC1, bool 
   record.stamp = 1000.25 + static_cast<double>(id);
   record.frame_id = 500 + id;
   record.label = "place " + std::to_string(id);
-  record.odometry_pose = makeTransform(0.1 * id, -0.2, 0.05, 0.01, -0.02, 0.3 * id);
+  const double position = static_cast<double>(id);
+  record.odometry_pose = makeTransform(0.1 * position, -0.2, 0.05, 0.01, -0.02, 0.3 * position);
   record.bad = id % 2 == 0;
   record.location = MemoryLocation::kShortTerm;
   for (int i = 0; i < count; ++i) {
+    const float value = static_cast<float>(i);
     record.words.push_back(id * 100 + i);
-    record.keypoints.emplace_back(10.5F + i, 20.25F + 2 * i, 7.0F + i, 33.5F * i, 0.01F * i,
-                                  i % 4, i == 0 ? -1 : i);
+    record.keypoints.emplace_back(10.5F + value, 20.25F + 2.0F * value, 7.0F + value, 33.5F * value,
+                                  0.01F * value, i % 4, i == 0 ? -1 : i);
     if (with_points) {
-      record.points.emplace_back(i == 1 ? kNaN : 0.5F * i, -0.25F * i, 1.0F + i);
+      record.points.emplace_back(i == 1 ? kNaN : 0.5F * value, -0.25F * value, 1.0F + value);
     }
   }
   if (count > 0) {
@@ -147,10 +151,11 @@ Link makeLink(NodeId from, NodeId to, LinkKind kind) {
   link.from = from;
   link.to = to;
   link.kind = kind;
-  link.transform = makeTransform(0.5 * from, 0.1 * to, -0.2, 0.05, -0.1, 0.4);
+  const double scale = static_cast<double>(from);
+  link.transform = makeTransform(0.5 * scale, 0.1 * static_cast<double>(to), -0.2, 0.05, -0.1, 0.4);
   Matrix6d square = Matrix6d::Zero();
   for (int row = 0; row < 6; ++row) {
-    for (int col = 0; col < 6; ++col) square(row, col) = 0.1 * (row + 1) + 0.01 * col * from;
+    for (int col = 0; col < 6; ++col) square(row, col) = 0.1 * (row + 1) + 0.01 * col * scale;
   }
   link.information = square.transpose() * square + Matrix6d::Identity() * 100.0;
   return link;
@@ -169,11 +174,12 @@ FrameStatistics makeStatistics(std::int64_t frame_index) {
   FrameStatistics s;
   s.frame_index = frame_index;
   s.frame_id = 70 + frame_index;
-  s.stamp = 0.5 * frame_index;
+  const double frame = static_cast<double>(frame_index);
+  s.stamp = 0.5 * frame;
   s.node_id = frame_index + 1;
   s.map_id = 2;
   s.hypothesis_id = frame_index - 1;
-  s.hypothesis_value = 0.125 * frame_index;
+  s.hypothesis_value = 0.125 * frame;
   s.loop_closure_id = frame_index % 2 == 0 ? frame_index - 1 : kInvalidNodeId;
   s.rehearsal_merged = frame_index % 2 == 1;
   s.wm_size = 10 * frame_index;
@@ -190,7 +196,7 @@ FrameStatistics makeStatistics(std::int64_t frame_index) {
   s.hypothesis_ms = 0.0625;
   s.retrieval_ms = 0.75;
   s.transfer_ms = 0.875;
-  s.total_ms = 17.0 + frame_index;
+  s.total_ms = 17.0 + frame;
   return s;
 }
 
@@ -206,7 +212,8 @@ void expectSameMat(const cv::Mat& expected, const cv::Mat& actual, const std::st
   ASSERT_EQ(expected.size(), actual.size()) << what;
   const std::size_t row_bytes = expected.cols * expected.elemSize();
   for (int row = 0; row < expected.rows; ++row) {
-    ASSERT_EQ(std::memcmp(expected.ptr(row), actual.ptr(row), row_bytes), 0) << what << " row " << row;
+    ASSERT_EQ(std::memcmp(expected.ptr(row), actual.ptr(row), row_bytes), 0)
+        << what << " row " << row;
   }
 }
 
@@ -216,9 +223,11 @@ bool sameBits(const std::vector<Vector>& a, const std::vector<Vector>& b) {
          (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(Vector)) == 0);
 }
 
-void expectSameTransform(const Transform& expected, const Transform& actual, const std::string& what) {
+void expectSameTransform(const Transform& expected, const Transform& actual,
+                         const std::string& what) {
   EXPECT_TRUE(expected.matrix() == actual.matrix()) << what << "\n"
-                                                    << expected.matrix() << "\n!=\n" << actual.matrix();
+                                                    << expected.matrix() << "\n!=\n"
+                                                    << actual.matrix();
 }
 
 void expectSameNode(const NodeRecord& expected, const NodeRecord& actual) {
@@ -230,7 +239,9 @@ void expectSameNode(const NodeRecord& expected, const NodeRecord& actual) {
   EXPECT_EQ(expected.frame_id, actual.frame_id) << what;
   EXPECT_EQ(expected.label, actual.label) << what;
   ASSERT_EQ(expected.odometry_pose.has_value(), actual.odometry_pose.has_value()) << what;
-  if (expected.odometry_pose) expectSameTransform(*expected.odometry_pose, *actual.odometry_pose, what);
+  if (expected.odometry_pose) {
+    expectSameTransform(*expected.odometry_pose, *actual.odometry_pose, what);
+  }
   EXPECT_EQ(expected.bad, actual.bad) << what;
   EXPECT_EQ(expected.location, actual.location) << what;
   EXPECT_EQ(expected.wm_order, actual.wm_order) << what;
@@ -239,8 +250,8 @@ void expectSameNode(const NodeRecord& expected, const NodeRecord& actual) {
   for (std::size_t i = 0; i < expected.keypoints.size(); ++i) {
     const cv::KeyPoint& a = expected.keypoints[i];
     const cv::KeyPoint& b = actual.keypoints[i];
-    EXPECT_TRUE(a.pt == b.pt && a.size == b.size && a.angle == b.angle && a.response == b.response &&
-                a.octave == b.octave && a.class_id == b.class_id)
+    EXPECT_TRUE(a.pt == b.pt && a.size == b.size && a.angle == b.angle &&
+                a.response == b.response && a.octave == b.octave && a.class_id == b.class_id)
         << what << " keypoint " << i;
   }
   EXPECT_TRUE(sameBits(expected.points, actual.points)) << what << " points";
@@ -271,12 +282,15 @@ void expectSameSensorData(const SensorData& expected, const SensorData& actual) 
   EXPECT_EQ(expected.scan.range_max, actual.scan.range_max) << what;
   expectSameTransform(expected.scan.T_robot_laser, actual.scan.T_robot_laser, what);
   ASSERT_EQ(expected.ground_truth.has_value(), actual.ground_truth.has_value()) << what;
-  if (expected.ground_truth) expectSameTransform(*expected.ground_truth, *actual.ground_truth, what);
+  if (expected.ground_truth) {
+    expectSameTransform(*expected.ground_truth, *actual.ground_truth, what);
+  }
   EXPECT_FALSE(actual.odometry.has_value()) << what;
 }
 
 void expectSameLink(const Link& expected, const Link& actual) {
-  const std::string what = "link " + std::to_string(expected.from) + " -> " + std::to_string(expected.to);
+  const std::string what =
+      "link " + std::to_string(expected.from) + " -> " + std::to_string(expected.to);
   EXPECT_EQ(expected.from, actual.from) << what;
   EXPECT_EQ(expected.to, actual.to) << what;
   EXPECT_EQ(expected.kind, actual.kind) << what;
@@ -326,18 +340,21 @@ std::string dump(const Storage& storage, NodeId max_id, WordId max_word) {
   }
   for (NodeId id = 1; id <= max_id; ++id) {
     if (const std::optional<NodeRecord> node = storage.loadNode(id)) {
-      out << "node " << id << " weight " << node->weight << " at " << static_cast<int>(node->location)
-          << "/" << node->wm_order << " words";
+      out << "node " << id << " weight " << node->weight << " at "
+          << static_cast<int>(node->location) << "/" << node->wm_order << " words";
       for (WordId word : node->words) out << " " << word;
       out << " sensor " << storage.loadSensorData(id).has_value() << "\n";
     }
-    for (const Link& link : storage.loadLinks(id)) out << "link " << link.from << "->" << link.to << "\n";
+    for (const Link& link : storage.loadLinks(id))
+      out << "link " << link.from << "->" << link.to << "\n";
   }
   std::vector<WordId> word_ids;
   for (WordId id = 1; id <= max_word; ++id) word_ids.push_back(id);
   for (const WordRecord& word : storage.loadWords(word_ids)) out << "word " << word.id << "\n";
-  for (const SessionRecord& session : storage.sessions()) out << "session " << session.map_id << "\n";
-  for (const FrameStatistics& row : storage.statistics()) out << "frame " << row.frame_index << "\n";
+  for (const SessionRecord& session : storage.sessions())
+    out << "session " << session.map_id << "\n";
+  for (const FrameStatistics& row : storage.statistics())
+    out << "frame " << row.frame_index << "\n";
   if (const std::optional<ResumeState> state = storage.resumeState()) {
     out << "resume " << state->last_loop_closure_id << " " << state->posterior.size() << "\n";
   }
@@ -599,18 +616,27 @@ TYPED_TEST(StorageBackendTest, RefusedBatchesLeaveTheStoreUnchanged) {
     return batch;
   };
   const std::vector<std::pair<std::string, std::function<void(FrameBatch&)>>> refusals = {
-      {"stored node again", [](FrameBatch& b) { b.new_nodes.push_back(newNode(makeRecord(1, 1))); }},
-      {"node twice in the batch", [](FrameBatch& b) { b.new_nodes.push_back(newNode(makeRecord(3, 1))); }},
+      {"stored node again",
+       [](FrameBatch& b) { b.new_nodes.push_back(newNode(makeRecord(1, 1))); }},
+      {"node twice in the batch",
+       [](FrameBatch& b) { b.new_nodes.push_back(newNode(makeRecord(3, 1))); }},
       {"node with id 0", [](FrameBatch& b) { b.new_nodes.push_back(newNode(makeRecord(0, 1))); }},
       {"node with fewer keypoints than words",
        [](FrameBatch& b) { b.new_nodes[0].record.keypoints.pop_back(); }},
       {"stored word again", [](FrameBatch& b) { b.new_words.push_back(makeWord(11)); }},
       {"word twice in the batch", [](FrameBatch& b) { b.new_words.push_back(makeWord(13)); }},
       {"word with two descriptor rows",
-       [](FrameBatch& b) { b.new_words.push_back({14, randomMat(2, 32, CV_8UC1, 0, 256, 1)}); }},
+       [](FrameBatch& b) {
+         b.new_words.push_back({14, randomMat(2, 32, CV_8UC1, 0, 256, 1)});
+       }},
       {"word with a 16-bit descriptor",
-       [](FrameBatch& b) { b.new_words.push_back({14, randomMat(1, 32, CV_16UC1, 0, 256, 1)}); }},
-      {"stored session again", [](FrameBatch& b) { b.new_session = SessionRecord{0, 9.0}; }},
+       [](FrameBatch& b) {
+         b.new_words.push_back({14, randomMat(1, 32, CV_16UC1, 0, 256, 1)});
+       }},
+      {"stored session again",
+       [](FrameBatch& b) {
+         b.new_session = SessionRecord{0, 9.0};
+       }},
       {"link to an unknown node",
        [](FrameBatch& b) { b.new_links.push_back(makeLink(3, 9, LinkKind::kNeighbor)); }},
       {"stored link again, reversed",
@@ -620,11 +646,21 @@ TYPED_TEST(StorageBackendTest, RefusedBatchesLeaveTheStoreUnchanged) {
       {"link of a node with itself",
        [](FrameBatch& b) { b.new_links.push_back(makeLink(3, 3, LinkKind::kNeighbor)); }},
       {"state update of an unknown node",
-       [](FrameBatch& b) { b.node_updates.push_back({9, 1, MemoryLocation::kWorking, 2}); }},
+       [](FrameBatch& b) {
+         b.node_updates.push_back({9, 1, MemoryLocation::kWorking, 2});
+       }},
       {"state update to an unknown location",
-       [](FrameBatch& b) { b.node_updates.push_back({2, 1, static_cast<MemoryLocation>(5), 2}); }},
-      {"word update of an unknown node", [](FrameBatch& b) { b.word_updates.push_back({9, {1}}); }},
-      {"word update of the wrong length", [](FrameBatch& b) { b.word_updates.push_back({1, {1}}); }},
+       [](FrameBatch& b) {
+         b.node_updates.push_back({2, 1, static_cast<MemoryLocation>(5), 2});
+       }},
+      {"word update of an unknown node",
+       [](FrameBatch& b) {
+         b.word_updates.push_back({9, {1}});
+       }},
+      {"word update of the wrong length",
+       [](FrameBatch& b) {
+         b.word_updates.push_back({1, {1}});
+       }},
       {"statistics of a stored frame", [](FrameBatch& b) { b.statistics = makeStatistics(1); }},
   };
   for (const auto& [name, spoil] : refusals) {

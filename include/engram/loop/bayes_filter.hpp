@@ -8,6 +8,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "engram/core/ids.hpp"
@@ -30,11 +31,13 @@ struct ENGRAM_EXPORT BayesFilterOptions {
   std::optional<std::string> validate() const;
 };
 
-/// The graph neighbourhood of a place: node -> depth (0 for the node itself), for every node
-/// reachable within `max_depth` hops through neighbour links, where loop-closure links join
-/// nodes at the same depth. It lists nodes outside the working memory too (their mass goes
-/// to the diagonal).
-using NeighborhoodFunction = std::function<std::map<NodeId, int>(NodeId node, int max_depth)>;
+/// The graph neighbourhood of a place: (node, depth) pairs sorted by node id, depth 0 for the
+/// node itself, for every node reachable within `max_depth` hops through neighbour links, where
+/// loop-closure links join nodes at the same depth. It lists nodes outside the working memory
+/// too (their mass goes to the diagonal). A sorted vector, not a map: the filter asks for one
+/// per rebuilt prediction column, and in loop-dense maps thousands per frame.
+using Neighborhood = std::vector<std::pair<NodeId, int>>;
+using NeighborhoodFunction = std::function<Neighborhood(NodeId node, int max_depth)>;
 
 /// The loop-closure hypothesis of one frame.
 struct Hypothesis {

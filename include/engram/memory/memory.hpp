@@ -10,6 +10,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -187,7 +188,8 @@ class ENGRAM_EXPORT Memory {
 
   /// Neighbourhood of `id` for the Bayes filter: node -> depth through neighbour links, up to
   /// `max_depth`; loop-closure links join nodes at the same depth (notes section 4).
-  std::map<NodeId, int> neighborhood(NodeId id, int max_depth) const;
+  /// (node, depth) pairs sorted by node id; empty when `id` is not in RAM.
+  std::vector<std::pair<NodeId, int>> neighborhood(NodeId id, int max_depth) const;
 
   /// Nodes whose links or memory state changed since the last call (and clears the set).
   std::set<NodeId> takeChangedNodes();
