@@ -19,7 +19,11 @@ function(engram_add_test module unit)
   target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}/src/${module}")
   target_link_libraries(${target} PRIVATE engram::engram engram_testing GTest::gtest_main
                                           engram_project_options)
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "unit;${module}")
+  # Test names start with the module ("storage.StorageBackendTest/...") so that
+  # `ctest -R '^storage\.'` runs one module; a second label cannot be passed through
+  # gtest_discover_tests' PROPERTIES (its list is flattened), hence the prefix.
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${module}."
+                       PROPERTIES LABELS unit)
 endfunction()
 
 engram_add_test(core check)

@@ -429,12 +429,17 @@ void SqliteStorage::write(const FrameBatch& batch) {
   if (batch.empty()) return;
   std::vector<EncodedNode> encoded;
   encoded.reserve(batch.new_nodes.size());
+  // A matrix this backend cannot encode is a broken rule of the batch, refused as a whole.
+  const auto refuse = [](const FrameBatch::NewNode& node, const char* what) {
+    return LogicError("SqliteStorage::write: node " + std::to_string(node.record.id) + ": " + what);
+  };
   for (const FrameBatch::NewNode& node : batch.new_nodes) {
     try {
       encoded.push_back(encodeNode(node, impl.options));
-    } catch (const std::exception& error) {  // DataError, cv::Exception: a batch it cannot store
-      throw LogicError("SqliteStorage::write: node " + std::to_string(node.record.id) + ": " +
-                       error.what());
+    } catch (const DataError& error) {
+      throw refuse(node, error.what());
+    } catch (const cv::Exception& error) {
+      throw refuse(node, error.what());
     }
   }
   sqlite::Transaction transaction(*impl.db);

@@ -387,6 +387,11 @@ TEST(SqliteStorage, RefusesACorruptedDatabase) {
   }
   writeBytes(path, bytes);
   expectRefused(path, "database is corrupted");
+
+  const std::string truncated = folder.file("truncated.db");  // e.g. a copy cut short
+  writeFrames(truncated, 30, options);
+  writeBytes(truncated, readBytes(truncated).substr(0, pages / 2 * kPage));
+  expectRefused(truncated, "database is corrupted");
 }
 
 TEST(SqliteStorage, ReportsACorruptedBlobWhenLoading) {
@@ -493,6 +498,27 @@ TEST(SqliteStorage, AFailureInTheMiddleOfABatchRollsItBack) {
   expect_as_before(SqliteStorage(path));  // nothing of it reached the file either
   storage.write(frame(2));                // the connection is usable after the rollback
   EXPECT_EQ(storage.nodeCount(), 2);
+}
+
+TEST(SqliteStorage, RefusesImagesItCannotEncodeBeforeWritingAnything) {
+  const engram::testing::TemporaryDirectory folder;
+  const std::string path = folder.file("map.db");
+  SqliteStorage storage(path);
+  FrameBatch rgba = frame(1);
+  rgba.new_nodes[0].sensor_data->image = cv::Mat(4, 4, CV_8UC4, cv::Scalar(1, 2, 3, 4));
+  FrameBatch byte_depth = frame(1);
+  byte_depth.new_nodes[0].sensor_data->depth = cv::Mat(48, 64, CV_8UC1, cv::Scalar(9));
+  for (const FrameBatch* batch : {&rgba, &byte_depth}) {
+    try {
+      storage.write(*batch);
+      ADD_FAILURE() << "an image SqliteStorage cannot encode was accepted";
+    } catch (const LogicError& error) {
+      EXPECT_NE(std::string(error.what()).find("node 1"), std::string::npos) << error.what();
+    }
+    EXPECT_EQ(storage.nodeCount(), 0);
+    EXPECT_EQ(storage.wordCount(), 0);
+    EXPECT_TRUE(storage.sessions().empty());
+  }
 }
 
 TEST(SqliteStorage, ReportQueriesOfTheSchemaDocumentRun) {

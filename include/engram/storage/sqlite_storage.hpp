@@ -16,8 +16,8 @@ struct ENGRAM_EXPORT SqliteStorageOptions {
   /// LogicError. A missing or empty file, or one at an older schema version (which only a
   /// writer migrates), is an IoError in this mode. Default false.
   bool read_only = false;
-  /// Encoding of colour (CV_8UC3) and grey (CV_8UC1) images: ".jpg" (lossy, about 68 KiB for
-  /// a 640x480 frame at quality 90) or ".png" (lossless, about 500 KiB); default ".jpg".
+  /// Encoding of colour (CV_8UC3) and grey (CV_8UC1) images: ".jpg" (lossy, about 63 KiB for
+  /// a real 640x480 frame at quality 90) or ".png" (lossless, about 485 KiB); default ".jpg".
   /// Depth is always lossless PNG: CV_16UC1 millimetres as 16-bit grey, CV_32FC1 metres as
   /// the float's bytes in 4 channels (docs/database_schema.md, "Encodings").
   std::string image_format = ".jpg";
