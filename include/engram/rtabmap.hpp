@@ -100,6 +100,7 @@ class ENGRAM_EXPORT Rtabmap {
   ~Rtabmap();
   Rtabmap(const Rtabmap&) = delete;
   Rtabmap& operator=(const Rtabmap&) = delete;
+  /// A moved-from Rtabmap may only be destroyed or assigned to.
   Rtabmap(Rtabmap&&) noexcept;
   Rtabmap& operator=(Rtabmap&&) noexcept;
 
@@ -107,16 +108,18 @@ class ENGRAM_EXPORT Rtabmap {
   /// DataError, naming the frame and the field, when `data.validate()` fails or the frame has
   /// no image; nothing of the map changes then. Without odometry the system runs in
   /// appearance-only mode: a hypothesis >= H is accepted without a metric transform.
-  /// Throws LogicError after close().
+  /// Throws LogicError after close() or after a storage failure.
   ProcessResult process(const SensorData& data);
 
-  /// Starts a new mapping session at the next frame (as an odometry reset does): new map id,
-  /// STM flushed into WM.
+  /// Starts a new mapping session now (as an odometry reset does): new map id, STM flushed
+  /// into WM; the next frame is its first node. No-op while the current session is empty.
   void startNewSession();
 
-  /// Writes what the next process would need to resume (posterior, last loop closure), waits
-  /// for pending writes and closes the storage. Idempotent; the destructor calls it (and logs
-  /// instead of throwing).
+  /// Writes what the next process needs to resume (posterior, last loop closure) and waits for
+  /// pending writes; the storage stays open for reading until destruction. Idempotent; the
+  /// destructor calls it (and logs instead of throwing). After a storage failure (process()
+  /// threw an IoError, later calls a LogicError) nothing more is written: the storage keeps
+  /// the map up to the last frame it wrote.
   void close();
   bool isClosed() const;
 

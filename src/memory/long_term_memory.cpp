@@ -25,6 +25,22 @@ cv::Mat stackDescriptors(const std::vector<storage::WordRecord>& words) {
 
 }  // namespace
 
+MapId Memory::Impl::nextMapId(MapId at_least) const {
+  MapId next = at_least;
+  for (const storage::SessionRecord& session : storage->sessions()) {
+    next = std::max(next, session.map_id + 1);
+  }
+  return next;
+}
+
+void Memory::Impl::requireHealthy(const char* where) const {
+  if (failure) {
+    throw LogicError(std::string(where) + ": the long-term memory " + storage->describe() +
+                     " failed earlier (" + *failure +
+                     "); it holds the map up to the last frame written, open it again to go on");
+  }
+}
+
 storage::MemoryLocation Memory::Impl::locationOf(NodeId id) const {
   if (!nodes.count(id)) return storage::MemoryLocation::kLongTerm;
   const bool in_stm = std::find(short_term.begin(), short_term.end(), id) != short_term.end();
@@ -110,10 +126,7 @@ void Memory::Impl::resume() {
   next_id = storage->maxNodeId() + 1;
   dictionary.reserveIdsUpTo(storage->maxWordId());
   stored_nodes = static_cast<std::size_t>(storage->nodeCount());
-  MapId last_map = -1;
-  for (const storage::SessionRecord& session : storage->sessions()) {
-    last_map = std::max(last_map, session.map_id);
-  }
+  MapId last_map = -1;  // of the nodes in RAM; nextMapId() adds the stored sessions
 
   std::vector<NodeId> ids = storage->nodesIn(storage::MemoryLocation::kWorking);
   const std::size_t working_count = ids.size();
@@ -150,7 +163,7 @@ void Memory::Impl::resume() {
   if (std::optional<storage::ResumeState> state = storage->resumeState()) {
     last_loop_closure_id = state->last_loop_closure_id;
   }
-  map_id = last_map + 1;
+  map_id = nextMapId(last_map + 1);
   startSession();
 }
 
@@ -192,13 +205,16 @@ std::vector<NodeId> Memory::Impl::transferCandidates(std::size_t count) const {
   }
   if (last_loop_closure_id != kInvalidNodeId) {
     protected_nodes.insert(last_loop_closure_id);
-    const auto position = std::find(working.begin(), working.end(), last_loop_closure_id);
-    if (position != working.end()) {
-      // The place the robot came back to and what it saw since: kept while that part is small,
-      // so that the next loop closures of a revisit find their neighbourhood in WM.
-      const auto newer = static_cast<double>(std::distance(position, working.end()) - 1);
-      if (newer < options.recent_wm_ratio * static_cast<double>(working.size())) {
-        protected_nodes.insert(std::next(position), working.end());
+    if (locationOf(last_loop_closure_id) == storage::MemoryLocation::kWorking) {
+      // The place the robot came back to and what it saw since (newer ids; a node retrieved
+      // meanwhile is not "since"): kept while that part of WM is small, so that the next loop
+      // closures of a revisit find their neighbourhood in WM.
+      std::vector<NodeId> newer;
+      for (NodeId id : working) {
+        if (id > last_loop_closure_id) newer.push_back(id);
+      }
+      if (static_cast<double>(newer.size()) < options.recent_wm_ratio * static_cast<double>(working.size())) {
+        protected_nodes.insert(newer.begin(), newer.end());
       }
     }
   }
@@ -226,6 +242,7 @@ std::vector<NodeId> Memory::Impl::transferCandidates(std::size_t count) const {
 
 std::vector<NodeId> Memory::transfer(double frame_time_ms) {
   Impl& memory = *impl_;
+  memory.requireHealthy("Memory::transfer");
   std::size_t count = 0;
   if (memory.options.time_limit_ms > 0.0 && frame_time_ms > memory.options.time_limit_ms) {
     count = static_cast<std::size_t>(memory.added_this_frame + memory.retrieved_this_frame + 1);
@@ -253,81 +270,122 @@ std::vector<NodeId> Memory::Impl::ltmNeighbors(NodeId id) const {
   return others;
 }
 
+// A node on its way back from LTM, read completely before anything in RAM changes.
+struct Memory::Impl::Returning {
+  storage::NodeRecord record;
+  std::vector<Link> links;
+  std::vector<storage::WordRecord> words;  // its words that are not in the dictionary
+};
+
 RetrievalResult Memory::retrieve(NodeId hypothesis) {
   Impl& memory = *impl_;
+  memory.requireHealthy("Memory::retrieve");
   RetrievalResult result;
   if (hypothesis == kInvalidNodeId || !memory.nodes.count(hypothesis)) return result;
-  memory.immunized.insert(hypothesis);
-  const auto limit = static_cast<std::size_t>(memory.options.max_retrieved);
+  const std::vector<NodeId> found =
+      memory.guarded([&] { return memory.searchLongTermMemory(hypothesis); });
+  const std::vector<Impl::Returning> returning =
+      memory.guarded([&] { return memory.readReturning(found); });
+  for (const Impl::Returning& node : returning) {
+    memory.bringBack(node, result);
+    result.retrieved.push_back(node.record.id);
+  }
+  memory.retrieved_this_frame += static_cast<int>(result.retrieved.size());
+  return result;
+}
+
+// Breadth-first from the hypothesis, nearest first and most recent first at equal depth; the
+// WM nodes walked through are immunized. Returns the LTM nodes to bring back.
+std::vector<NodeId> Memory::Impl::searchLongTermMemory(NodeId hypothesis) {
+  immunized.insert(hypothesis);
+  const auto limit = static_cast<std::size_t>(options.max_retrieved);
   std::vector<NodeId> found;
   std::set<NodeId> visited{hypothesis};
   std::vector<NodeId> frontier{hypothesis};
-  for (int depth = 1; depth <= memory.options.retrieval_max_depth && !frontier.empty() &&
+  for (int depth = 1; depth <= options.retrieval_max_depth && !frontier.empty() &&
                       found.size() < limit;
        ++depth) {
     std::vector<NodeId> next;
     for (NodeId node : frontier) {
-      for (NodeId other : memory.ltmNeighbors(node)) {
+      for (NodeId other : ltmNeighbors(node)) {
         if (visited.insert(other).second) next.push_back(other);
       }
     }
     std::sort(next.rbegin(), next.rend());  // Most recent first at equal depth.
     for (NodeId node : next) {
-      if (memory.nodes.count(node)) {
-        if (memory.locationOf(node) == storage::MemoryLocation::kWorking) memory.immunized.insert(node);
+      if (nodes.count(node)) {
+        if (locationOf(node) == storage::MemoryLocation::kWorking) immunized.insert(node);
       } else if (found.size() < limit) {
         found.push_back(node);
       }
     }
     frontier = std::move(next);
   }
+  return found;
+}
 
-  for (NodeId id : found) {
-    std::optional<storage::NodeRecord> record = memory.storage->loadNode(id);
+std::vector<Memory::Impl::Returning> Memory::Impl::readReturning(const std::vector<NodeId>& ids) const {
+  std::vector<Returning> returning;
+  for (NodeId id : ids) {
+    std::optional<storage::NodeRecord> record = storage->loadNode(id);
     if (!record) {
-      throw DataError(memory.storage->describe() + ": node " + std::to_string(id) +
-                      " is linked but not stored");
+      throw DataError(storage->describe() + ": node " + std::to_string(id) + " is linked but not stored");
     }
-    // Words that left the dictionary come back; one the place now shares with an active word
-    // merges into it, and the node's stored features follow.
-    std::set<dictionary::WordId> returning;
+    std::set<dictionary::WordId> missing;
     for (dictionary::WordId word : record->words) {
-      if (!memory.dictionary.contains(word)) returning.insert(word);
+      if (!dictionary.contains(word)) missing.insert(word);
     }
-    const std::vector<storage::WordRecord> words = memory.storage->loadWords(
-        std::vector<dictionary::WordId>(returning.begin(), returning.end()));
-    std::vector<dictionary::WordId> word_ids;
-    for (const storage::WordRecord& word : words) word_ids.push_back(word.id);
-    const std::vector<dictionary::WordId> now =
-        memory.dictionary.reactivate(word_ids, stackDescriptors(words));
-    std::map<dictionary::WordId, dictionary::WordId> merged;
-    for (std::size_t i = 0; i < now.size(); ++i) {
-      if (now[i] != word_ids[i]) merged.emplace(word_ids[i], now[i]);
+    Returning node;
+    node.words = storage->loadWords(std::vector<dictionary::WordId>(missing.begin(), missing.end()));
+    if (node.words.size() != missing.size()) {
+      throw DataError(storage->describe() + ": node " + std::to_string(id) +
+                      " references words that are not stored");
     }
-    result.words_reactivated += word_ids.size() - merged.size();
-    result.words_merged += merged.size();
-    if (!merged.empty()) {
-      for (dictionary::WordId& word : record->words) {
-        const auto into = merged.find(word);
-        if (into != merged.end()) word = into->second;
-      }
-      memory.journal.batch.word_updates.push_back({id, record->words});
-    }
-    Node node = memory.nodeFromRecord(*record, memory.storage->loadLinks(id));
-    for (const auto& [other, link] : node.links) {
-      if (memory.nodes.count(other)) memory.changed.insert(other);
-    }
-    memory.loadIntoRam(std::move(node));
-    memory.enterWorkingMemory(id);
-    memory.immunized.insert(id);
-    result.retrieved.push_back(id);
+    node.links = storage->loadLinks(id);
+    node.record = std::move(*record);
+    returning.push_back(std::move(node));
   }
-  memory.retrieved_this_frame += static_cast<int>(result.retrieved.size());
-  return result;
+  return returning;
+}
+
+// Words that left the dictionary come back; one the place now shares with an active word
+// merges into it (notes section 2), and the node's stored features follow.
+void Memory::Impl::bringBack(const Returning& returning, RetrievalResult& result) {
+  storage::NodeRecord record = returning.record;
+  // A word shared with a node brought back just before is active again by now.
+  std::vector<storage::WordRecord> words;
+  for (const storage::WordRecord& word : returning.words) {
+    if (!dictionary.contains(word.id)) words.push_back(word);
+  }
+  std::vector<dictionary::WordId> word_ids;
+  for (const storage::WordRecord& word : words) word_ids.push_back(word.id);
+  const std::vector<dictionary::WordId> now = dictionary.reactivate(word_ids, stackDescriptors(words));
+  std::map<dictionary::WordId, dictionary::WordId> merged;
+  for (std::size_t i = 0; i < now.size(); ++i) {
+    if (now[i] != word_ids[i]) merged.emplace(word_ids[i], now[i]);
+  }
+  result.words_reactivated += word_ids.size() - merged.size();
+  result.words_merged += merged.size();
+  if (!merged.empty()) {
+    for (dictionary::WordId& word : record.words) {
+      const auto into = merged.find(word);
+      if (into != merged.end()) word = into->second;
+    }
+    journal.batch.word_updates.push_back({record.id, record.words});
+  }
+  Node node = nodeFromRecord(record, returning.links);
+  for (const auto& [other, link] : node.links) {
+    if (nodes.count(other)) changed.insert(other);
+  }
+  const NodeId id = node.id;
+  loadIntoRam(std::move(node));
+  enterWorkingMemory(id);
+  immunized.insert(id);
 }
 
 void Memory::commitFrame(const std::optional<storage::FrameStatistics>& statistics) {
   Impl& memory = *impl_;
+  memory.requireHealthy("Memory::commitFrame");
   FrameJournal& journal = memory.journal;
   for (NodeId id : std::vector<NodeId>(journal.new_nodes.begin(), journal.new_nodes.end())) {
     memory.recordNewNode(id, memory.locationOf(id));
@@ -340,19 +398,30 @@ void Memory::commitFrame(const std::optional<storage::FrameStatistics>& statisti
   }
   journal.dirty.clear();
   journal.batch.statistics = statistics;
-  if (journal.start_session) journal.batch.new_session = storage::SessionRecord{memory.map_id, wallClockSeconds()};
-  // On failure the journal stays: its changes are written with the next successful commit.
-  if (!journal.batch.empty()) memory.storage->write(journal.batch);
+  // A session is written with its first node, so a map opened and closed without a frame
+  // leaves no empty session behind. Its first batch also clears the resume state of the
+  // previous session: after a crash, the next process must not resume from an older close.
+  const bool write_session = journal.start_session && memory.session_has_nodes;
+  if (write_session) {
+    journal.batch.new_session = storage::SessionRecord{memory.map_id, wallClockSeconds()};
+    if (!journal.batch.resume_state) journal.batch.resume_state = storage::ResumeState{};
+  }
+  if (!journal.batch.empty()) memory.guarded([&] { memory.storage->write(journal.batch); });
+  const bool session_pending = journal.start_session && !write_session;
   journal = FrameJournal{};
+  journal.start_session = session_pending;
   memory.immunized.clear();
   memory.added_this_frame = 0;
   memory.retrieved_this_frame = 0;
 }
 
 void Memory::close(const storage::ResumeState& state) {
+  if (impl_->failure) return;  // Nothing more can be written consistently.
   impl_->journal.batch.resume_state = state;
   commitFrame();
-  impl_->storage->flush();
+  impl_->guarded([&] { impl_->storage->flush(); });
 }
+
+const std::optional<std::string>& Memory::failure() const { return impl_->failure; }
 
 }  // namespace engram::memory

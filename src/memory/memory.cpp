@@ -55,14 +55,22 @@ Memory::Memory(const MemoryOptions& options, const dictionary::DictionaryOptions
   if (impl_->storage->nodeCount() > 0) {
     impl_->resume();
   } else {
+    impl_->map_id = impl_->nextMapId(0);
     impl_->startSession();
   }
 }
 
 Memory::~Memory() = default;
 
+// Quantises first: a descriptor format the dictionary refuses (DataError) then changes nothing,
+// not even the id counter.
 Node Memory::Impl::makeNode(const SensorData& data, const features::ImageFeatures& features) {
   Node node;
+  const dictionary::WordId first_new_word = dictionary.nextWordId();
+  node.words = dictionary.quantize(features.descriptors);
+  for (dictionary::WordId word = first_new_word; word < dictionary.nextWordId(); ++word) {
+    journal.unsaved_words.insert(word);
+  }
   node.id = next_id++;
   node.map_id = map_id;
   node.stamp = data.stamp;
@@ -70,11 +78,6 @@ Node Memory::Impl::makeNode(const SensorData& data, const features::ImageFeature
   node.keypoints = features.keypoints;
   node.points = features.points;
   node.descriptors = features.descriptors;
-  const dictionary::WordId first_new_word = dictionary.nextWordId();
-  node.words = dictionary.quantize(features.descriptors);
-  for (dictionary::WordId word = first_new_word; word < dictionary.nextWordId(); ++word) {
-    journal.unsaved_words.insert(word);
-  }
   for (dictionary::WordId word : node.words) ++node.word_counts[word];
   for (const auto& [word, count] : node.word_counts) dictionary.addReference(word, node.id, count);
   if (data.odometry) node.odometry_pose = data.odometry->T_odom_robot;
@@ -230,16 +233,18 @@ bool Memory::Impl::detectNewSession(const SensorData& data) {
 
 UpdateResult Memory::update(const SensorData& data, const features::ImageFeatures& features) {
   Impl& memory = *impl_;
+  memory.requireHealthy("Memory::update");
   UpdateResult result;
+  Node node = memory.makeNode(data, features);
   if (memory.detectNewSession(data)) {
     ++memory.map_id;
+    node.map_id = memory.map_id;
     memory.startSession();
     memory.flushShortTermMemory(&result.moved_to_working_memory);
     memory.last_odometry = data.odometry->T_odom_robot;
     result.new_session = true;
   }
   const NodeId previous_id = memory.short_term.empty() ? kInvalidNodeId : memory.short_term.back();
-  Node node = memory.makeNode(data, features);
   const NodeId id = node.id;
   memory.insertNode(std::move(node));
   memory.short_term.push_back(id);
@@ -304,6 +309,7 @@ void Memory::addLoopClosure(const Link& link) {
 
 void Memory::startNewSession() {
   Impl& memory = *impl_;
+  memory.requireHealthy("Memory::startNewSession");
   if (!memory.session_has_nodes) return;  // The current session is still empty.
   ++memory.map_id;
   memory.startSession();

@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -52,6 +53,9 @@ struct Memory::Impl {
   std::size_t stored_nodes = 0;               // nodes in the storage or about to be written
   bool resumed = false;
   bool session_has_nodes = false;
+  // Set when a storage read or write failed: RAM is then ahead of the storage, and the memory
+  // refuses to go on rather than write a map with holes (see Memory::failed()).
+  std::optional<std::string> failure;
 
   // This frame.
   FrameJournal journal;
@@ -72,6 +76,20 @@ struct Memory::Impl {
   bool rehearse(Node& previous, Node& current, UpdateResult& result);
   bool detectNewSession(const SensorData& data);
   void startSession();
+  // One above every session of the storage and `at_least - 1` (a map id never reused).
+  MapId nextMapId(MapId at_least) const;
+  // LogicError naming `where` once a storage operation has failed.
+  void requireHealthy(const char* where) const;
+  // Runs a storage operation; a failure (any exception) marks the memory failed, then rethrows.
+  template <typename Operation>
+  auto guarded(Operation&& operation) -> decltype(operation()) {
+    try {
+      return operation();
+    } catch (const std::exception& error) {
+      failure = std::string(error.what());
+      throw;
+    }
+  }
 
   // long_term_memory.cpp
   void resume();
@@ -82,6 +100,10 @@ struct Memory::Impl {
   void evict(NodeId id);
   std::vector<NodeId> transferCandidates(std::size_t count) const;
   std::vector<NodeId> ltmNeighbors(NodeId id) const;
+  struct Returning;
+  std::vector<NodeId> searchLongTermMemory(NodeId hypothesis);
+  std::vector<Returning> readReturning(const std::vector<NodeId>& ids) const;
+  void bringBack(const Returning& returning, RetrievalResult& result);
   storage::MemoryLocation locationOf(NodeId id) const;
 };
 

@@ -232,6 +232,15 @@ TEST_F(RetrievalTest, NearestFirstAndMostRecentFirstAtEqualDepth) {
   EXPECT_GT(storage_.loadNode(6)->wm_order, storage_.loadNode(7)->wm_order);
 }
 
+TEST_F(RetrievalTest, NearerNodesComeBeforeMoreRecentOnes) {
+  MemoryOptions options = ltmOptions();
+  options.max_retrieved = 4;
+  build(options);
+  // Around 3: depth 1 holds 2, 4, 6; depth 2 holds 1 and 5 (7 is in WM). Nearest first, then
+  // most recent first: 6, 4, 2, then 5 (a "most recent first" order alone would put 5 second).
+  EXPECT_EQ(memory_->retrieve(3).retrieved, (std::vector<NodeId>{6, 4, 2, 5}));
+}
+
 TEST_F(RetrievalTest, SearchWalksThroughLtmNodesUpToTheLimit) {
   build(ltmOptions());
   // Around 7: 6 at depth 1 (8 is in STM), then 5 at depth 2 through 6.
@@ -251,6 +260,40 @@ TEST_F(RetrievalTest, NoRetrievalWhenMaxRetrievedIsZero) {
   build(options);
   EXPECT_TRUE(memory_->retrieve(3).retrieved.empty());
   EXPECT_TRUE(memory_->retrieve(kInvalidNodeId).retrieved.empty());
+}
+
+TEST_F(LongTermMemoryTest, WmNodesWalkedByRetrievalAreImmunizedForThisFrame) {
+  MemoryOptions options = ltmOptions();
+  options.working_memory_budget = 6;
+  options.max_retrieved = 1;
+  open(options);
+  for (std::uint32_t seed = 1; seed <= 10; ++seed) place(seed);
+  ASSERT_EQ(memory_->transfer(0.0), (std::vector<NodeId>{1, 2, 3}));
+  memory_->commitFrame();
+  // Reopened (STM flushed: WM 4..10), the search around 6 walks through the WM nodes 5, 7
+  // (depth 1), 4, 8 (depth 2) and 9 (depth 3), where it finds 3 in LTM and stops.
+  options.working_memory_budget = 1;
+  open(options);
+  ASSERT_EQ(memory_->workingMemory(), (std::vector<NodeId>{4, 5, 6, 7, 8, 9, 10}));
+  ASSERT_EQ(memory_->retrieve(6).retrieved, (std::vector<NodeId>{3}));
+  // A budget of 1 asks for 7 nodes; all but 10 (depth 4, not walked) are immunized.
+  EXPECT_EQ(memory_->transfer(0.0), (std::vector<NodeId>{10}));
+  memory_->commitFrame();  // Next frame: the immunity is over; 3 entered WM last.
+  EXPECT_EQ(memory_->transfer(0.0), (std::vector<NodeId>{4, 5, 6, 7, 8, 9}));
+  EXPECT_EQ(memory_->workingMemory(), (std::vector<NodeId>{3}));
+}
+
+TEST_F(RetrievalTest, TheTimeLimitCountsRetrievedNodes) {
+  MemoryOptions options = ltmOptions();
+  options.time_limit_ms = 10.0;
+  build(options);
+  SensorData data;
+  data.id = 100;
+  memory_->update(data, featuresFrom(randomDescriptors(100)));  // added: 1 (8 moves to WM)
+  ASSERT_EQ(memory_->retrieve(3).retrieved.size(), 2U);       // retrieved: 2
+  // (1 + 2) + 1 = 4 nodes, among those not immunized or linked to STM: WM is 3, 7, 6, 4, 8.
+  // 3, 6, 4 are immunized (hypothesis, retrieved), 8 is linked to the STM node: only 7 remains.
+  EXPECT_EQ(memory_->transfer(11.0), (std::vector<NodeId>{7}));
 }
 
 TEST_F(RetrievalTest, RetrievedAndWalkedNodesAreImmunizedForThisFrame) {
@@ -278,6 +321,27 @@ TEST_F(RetrievalTest, AReturningWordMatchingAnActiveWordMergesIntoIt) {
   for (storage::WordId word : stored_words) EXPECT_FALSE(memory_->dictionary().contains(word));
   memory_->commitFrame();
   EXPECT_EQ(storage_.loadNode(6)->words, memory_->node(again)->words);
+}
+
+TEST_F(LongTermMemoryTest, NodesSharingWordsComeBackTogether) {
+  MemoryOptions options = ltmOptions();
+  options.working_memory_budget = 2;
+  options.max_retrieved = 3;
+  open(options);
+  const NodeId first = place(1);
+  place(2);
+  const NodeId again = place(1);  // the place of `first` again: the same words
+  ASSERT_EQ(memory_->node(again)->words, memory_->node(first)->words);
+  place(4);
+  place(5);
+  place(6);
+  ASSERT_EQ(memory_->transfer(0.0), (std::vector<NodeId>{1, 2, 3}));
+  memory_->commitFrame();
+  const RetrievalResult result = memory_->retrieve(4);  // 3, then 2, then 1
+  ASSERT_EQ(result.retrieved, (std::vector<NodeId>{3, 2, 1}));
+  EXPECT_EQ(result.words_reactivated, 2U * kWordsPerImage);  // each shared word once
+  EXPECT_EQ(memory_->node(first)->words, memory_->node(again)->words);
+  EXPECT_EQ(memory_->dictionary().references(memory_->node(first)->words[0]).size(), 2U);
 }
 
 TEST_F(LongTermMemoryTest, ResumingAStoredMapRestoresWorkingMemoryWordsAndWeights) {
@@ -318,13 +382,118 @@ TEST_F(LongTermMemoryTest, ResumingAStoredMapRestoresWorkingMemoryWordsAndWeight
   for (dictionary::WordId word : words) EXPECT_TRUE(memory_->dictionary().contains(word));
   EXPECT_EQ(memory_->longTermMemorySize(), ltm_size);
   EXPECT_EQ(memory_->lastLoopClosureId(), last_loop_closure);
+  for (NodeId id : expected) {
+    std::set<NodeId> linked;
+    for (const auto& [other, link] : memory_->node(id)->links) linked.insert(other);
+    std::set<NodeId> stored;
+    for (const Link& link : storage_.loadLinks(id)) stored.insert(link.to);
+    EXPECT_EQ(linked, stored) << id;
+  }
+  const storage::WordId max_stored_word = storage_.maxWordId();
   // New ids above every stored one; the new session is written with the first frame.
   const NodeId next = place(50);
   EXPECT_GT(next, *std::max_element(expected.begin(), expected.end()));
   EXPECT_EQ(memory_->node(next)->map_id, 1);
   EXPECT_TRUE(memory_->node(next)->links.empty());  // no neighbour link across sessions
   EXPECT_EQ(storage_.sessions().size(), 2U);
-  for (dictionary::WordId word : memory_->node(next)->words) EXPECT_GT(word, *words.rbegin());
+  for (dictionary::WordId word : memory_->node(next)->words) EXPECT_GT(word, max_stored_word);
+}
+
+TEST_F(LongTermMemoryTest, AMapClosedWithoutFramesLeavesNoEmptySession) {
+  open(ltmOptions());
+  memory_->close(storage::ResumeState{});
+  EXPECT_TRUE(storage_.sessions().empty());
+  open(ltmOptions());
+  EXPECT_FALSE(memory_->resumed());
+  EXPECT_EQ(memory_->currentMapId(), 0);
+  place(1);
+  ASSERT_EQ(storage_.sessions().size(), 1U);
+  memory_->close(storage::ResumeState{});
+  open(ltmOptions());  // resumed, closed again without frames: map 1 stays free
+  EXPECT_EQ(memory_->currentMapId(), 1);
+  memory_->close(storage::ResumeState{});
+  open(ltmOptions());
+  EXPECT_EQ(memory_->currentMapId(), 1);
+  place(2);
+  EXPECT_EQ(storage_.sessions().size(), 2U);
+}
+
+TEST_F(LongTermMemoryTest, ASessionThatDiesWithoutClosingDoesNotLeaveAnOlderResumeState) {
+  open(ltmOptions());
+  place(1);
+  place(2);
+  storage::ResumeState state;
+  state.last_loop_closure_id = 1;
+  state.posterior = {{-1, 0.5}, {1, 0.5}};
+  memory_->close(state);
+  open(ltmOptions());
+  EXPECT_EQ(memory_->lastLoopClosureId(), 1);
+  place(3);  // the new session's first batch
+  memory_.reset();  // dies without close()
+  ASSERT_TRUE(storage_.resumeState());
+  EXPECT_TRUE(storage_.resumeState()->posterior.empty());
+  open(ltmOptions());
+  EXPECT_EQ(memory_->lastLoopClosureId(), kInvalidNodeId);
+}
+
+// Forwards to an InMemoryStorage until `failures_after` writes, then throws IoError.
+class FailingStorage final : public storage::Storage {
+ public:
+  explicit FailingStorage(int failures_after) : writes_left_(failures_after) {}
+  void write(const storage::FrameBatch& batch) override {
+    if (writes_left_-- <= 0) throw IoError("failing.db", "disk full");
+    backend_.write(batch);
+  }
+  std::optional<storage::NodeRecord> loadNode(NodeId id) const override { return backend_.loadNode(id); }
+  std::optional<SensorData> loadSensorData(NodeId id) const override { return backend_.loadSensorData(id); }
+  std::vector<Link> loadLinks(NodeId id) const override { return backend_.loadLinks(id); }
+  std::vector<storage::WordRecord> loadWords(const std::vector<storage::WordId>& ids) const override {
+    return backend_.loadWords(ids);
+  }
+  std::vector<NodeId> nodesIn(storage::MemoryLocation location) const override { return backend_.nodesIn(location); }
+  std::int64_t nodeCount() const override { return backend_.nodeCount(); }
+  std::int64_t wordCount() const override { return backend_.wordCount(); }
+  NodeId maxNodeId() const override { return backend_.maxNodeId(); }
+  storage::WordId maxWordId() const override { return backend_.maxWordId(); }
+  std::vector<storage::SessionRecord> sessions() const override { return backend_.sessions(); }
+  std::vector<storage::FrameStatistics> statistics() const override { return backend_.statistics(); }
+  std::optional<storage::ResumeState> resumeState() const override { return backend_.resumeState(); }
+  std::string describe() const override { return "failing.db"; }
+
+ private:
+  int writes_left_;
+  storage::InMemoryStorage backend_;
+};
+
+TEST(LongTermMemory, AFailedWriteStopsTheMemoryAndKeepsTheStoredMapConsistent) {
+  FailingStorage storage(3);
+  Memory memory(ltmOptions(), exactDictionary(), kWordsPerImage, &storage);
+  for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+    SensorData data;
+    data.id = seed;
+    memory.update(data, featuresFrom(randomDescriptors(seed)));
+    memory.commitFrame();
+  }
+  SensorData data;
+  data.id = 4;
+  memory.update(data, featuresFrom(randomDescriptors(4)));
+  EXPECT_THROW(memory.commitFrame(), IoError);
+  ASSERT_TRUE(memory.failure());
+  EXPECT_NE(memory.failure()->find("disk full"), std::string::npos);
+  data.id = 5;
+  try {
+    memory.update(data, featuresFrom(randomDescriptors(5)));
+    FAIL() << "no error";
+  } catch (const LogicError& error) {
+    EXPECT_NE(std::string(error.what()).find("failing.db failed earlier"), std::string::npos) << error.what();
+  }
+  EXPECT_THROW(memory.retrieve(1), LogicError);
+  EXPECT_THROW(memory.transfer(0.0), LogicError);
+  memory.close(storage::ResumeState{});  // writes nothing more, does not throw
+  // The storage holds frames 1-3, whole: the third's link to node 2 has both ends.
+  EXPECT_EQ(storage.nodeCount(), 3);
+  EXPECT_EQ(storage.loadLinks(3).size(), 1U);
+  EXPECT_FALSE(storage.resumeState() && !storage.resumeState()->posterior.empty());
 }
 
 TEST(LongTermMemory, AStoredNodeReferencingAMissingWordIsADataError) {

@@ -62,12 +62,11 @@ MemorySnapshot snapshot(const memory::Memory& memory, bool flush_stm) {
   return result;
 }
 
-TEST(Persistence, AReopenedMapContinuesAsIfTheProcessHadNeverStopped) {
-  ENGRAM_REQUIRE_DATA(samples, "lcd/rtabmap_samples/samples");
-  const std::vector<SensorData> frames = readFrames(samples);
-  ASSERT_EQ(frames.size(), 84U);
+// Runs the frames once without interruption (a new session at kSplit) and once closed and
+// reopened at kSplit, and compares every frame's decisions.
+void expectReopenedRunEqualsUninterruptedRun(const std::vector<SensorData>& frames,
+                                             const RtabmapOptions& options) {
   constexpr std::size_t kSplit = 40;
-  const RtabmapOptions options = exactOptions();
 
   // Uninterrupted, in RAM, with the new session a reopened database starts.
   std::vector<ProcessResult> uninterrupted;
@@ -115,6 +114,35 @@ TEST(Persistence, AReopenedMapContinuesAsIfTheProcessHadNeverStopped) {
   }
   // The comparison means something only if the second half closes loops into the first.
   EXPECT_GT(loop_closures, 10U);
+}
+
+TEST(Persistence, AReopenedMapContinuesAsIfTheProcessHadNeverStopped) {
+  ENGRAM_REQUIRE_DATA(samples, "lcd/rtabmap_samples/samples");
+  const std::vector<SensorData> frames = readFrames(samples);
+  ASSERT_EQ(frames.size(), 84U);
+  expectReopenedRunEqualsUninterruptedRun(frames, exactOptions());
+}
+
+// With a WM budget, nodes go to LTM and come back on both sides of the reopening.
+TEST(Persistence, AReopenedMapWithTransfersAndRetrievalsContinuesTheSame) {
+  ENGRAM_REQUIRE_DATA(samples, "lcd/rtabmap_samples/samples");
+  const std::vector<SensorData> frames = readFrames(samples);
+  RtabmapOptions options = exactOptions();
+  options.memory.working_memory_budget = 20;
+  expectReopenedRunEqualsUninterruptedRun(frames, options);
+  // And the storage did hold nodes in LTM and bring some back.
+  const testing::TemporaryDirectory folder;
+  options.storage.database_path = folder.file("count.db");
+  std::size_t retrieved = 0;
+  std::size_t transferred = 0;
+  Rtabmap rtabmap(options);
+  for (const SensorData& frame : frames) {
+    const ProcessResult result = rtabmap.process(frame);
+    retrieved += result.retrieved.size();
+    transferred += result.transferred.size();
+  }
+  EXPECT_GT(transferred, 30U);
+  EXPECT_GT(retrieved, 5U);
 }
 
 // Reads "done N" lines of the child until N reaches `frames`; returns the last N read.

@@ -54,8 +54,8 @@ struct ENGRAM_EXPORT MemoryOptions {
   /// ... found breadth-first around the highest hypothesis up to this graph depth (>= 1;
   /// default 17, notes section 2).
   int retrieval_max_depth = 17;
-  /// While the nodes of WM newer than the last loop-closure node are fewer than this fraction
-  /// of WM, they are not transferred, [0, 1] (default 0.2, notes section 2).
+  /// While the WM nodes newer than the last loop-closure node (larger ids) are fewer than this
+  /// fraction of WM, they are not transferred, [0, 1] (default 0.2, notes section 2).
   double recent_wm_ratio = 0.2;
   /// Never transfer the last WM node of a session, so that an old session always has a place
   /// through which it can be recognised and retrieved (default true; the paper's proposal in
@@ -160,10 +160,16 @@ class ENGRAM_EXPORT Memory {
   /// the next frame (clears this frame's immunizations and counts).
   void commitFrame(const std::optional<storage::FrameStatistics>& statistics = std::nullopt);
   /// Commits, then writes `state` (what the caller needs to resume) and flushes the storage.
+  /// Does nothing once failure() is set.
   void close(const storage::ResumeState& state);
+  /// Set (with the error message) once a read or write of the storage failed. RAM is then
+  /// ahead of the storage, which still holds a consistent map up to the last frame it wrote;
+  /// every later update(), retrieve(), transfer() or commitFrame() throws LogicError rather
+  /// than write a map with holes. Reopen the storage to go on from what it holds.
+  const std::optional<std::string>& failure() const;
 
   /// Starts a new mapping session now: next map id, STM flushed into WM (as an odometry
-  /// reset does).
+  /// reset does). No-op while the current session has no node yet.
   void startNewSession();
   /// True when the memory resumed a stored map at construction.
   bool resumed() const;

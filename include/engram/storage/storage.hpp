@@ -143,7 +143,9 @@ struct FrameBatch {
 /// empty when opened starts a new map; otherwise Memory resumes from it.
 ///
 /// Errors: IoError (naming the file) when the medium fails, LogicError when writing a
-/// read-only storage or when a batch breaks the rules below; a failed write changes nothing.
+/// read-only storage or when a batch breaks the rules below; a failed write changes nothing
+/// (AsyncStorage reports a background failure at the next call and drops the batches queued
+/// behind it, see async_storage.hpp).
 class ENGRAM_EXPORT Storage {
  public:
   virtual ~Storage();
