@@ -8,12 +8,15 @@
 #include <engram/options_io.hpp>
 #include <engram/rtabmap.hpp>
 
+#include <unistd.h>
+
 #include "../common/realtime_allocator.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -181,9 +184,36 @@ class CsvWriter {
   std::FILE* file_ = nullptr;
 };
 
+// Without --db the map lives in a temporary database, removed at exit: an in-memory LTM would
+// keep every raw image in RAM, which a long --repeat run cannot afford.
+class TemporaryDatabase {
+ public:
+  explicit TemporaryDatabase(engram::RtabmapOptions& options) {
+    if (!options.storage.database_path.empty()) return;
+    path_ = (std::filesystem::temp_directory_path() /
+             ("engram-lcd-" + std::to_string(static_cast<long long>(::getpid())) + ".db"))
+                .string();
+    removeFiles();
+    options.storage.database_path = path_;
+  }
+  ~TemporaryDatabase() { removeFiles(); }
+  TemporaryDatabase(const TemporaryDatabase&) = delete;
+  TemporaryDatabase& operator=(const TemporaryDatabase&) = delete;
+
+ private:
+  void removeFiles() const {
+    if (path_.empty()) return;
+    std::error_code ignored;
+    for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path_ + suffix, ignored);
+  }
+  std::string path_;
+};
+
 // The sequence `repeat` times: frame ids run on across passes (pass p, image i -> p * n + i + 1).
 RunSummary run(const Arguments& arguments) {
-  engram::Rtabmap rtabmap(arguments.options);
+  engram::RtabmapOptions options = arguments.options;
+  const TemporaryDatabase temporary(options);
+  engram::Rtabmap rtabmap(options);
   CsvWriter csv(arguments.csv_path);
   RunSummary summary;
   for (int pass = 0; pass < arguments.repeat; ++pass) {

@@ -13,7 +13,8 @@ namespace engram::storage {
 
 struct ENGRAM_EXPORT StorageOptions {
   /// SQLite database of the map: created when missing, resumed when it holds a map. Empty
-  /// (the default): the LTM lives in RAM (InMemoryStorage) and ends with the process.
+  /// (the default): the LTM lives in RAM (InMemoryStorage) and ends with the process; it
+  /// keeps every node's raw images there, so long runs want a database.
   std::string database_path;
   /// Write each frame's batch on a background thread (AsyncStorage), finished before the next
   /// read (default false: the write is part of the frame's time).
