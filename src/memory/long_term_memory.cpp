@@ -258,7 +258,7 @@ std::vector<NodeId> Memory::transfer(double frame_time_ms) {
 }
 
 // The other ends of a node's links: from RAM, or read from the storage for an LTM node.
-std::vector<NodeId> Memory::Impl::ltmNeighbors(NodeId id) const {
+std::vector<NodeId> Memory::Impl::linkedNodes(NodeId id) const {
   std::vector<NodeId> others;
   if (nodes.count(id)) {
     for (const auto& [other, loop_closure] : adjacency_by_id[static_cast<std::size_t>(id)]) {
@@ -307,7 +307,7 @@ std::vector<NodeId> Memory::Impl::searchLongTermMemory(NodeId hypothesis) {
        ++depth) {
     std::vector<NodeId> next;
     for (NodeId node : frontier) {
-      for (NodeId other : ltmNeighbors(node)) {
+      for (NodeId other : linkedNodes(node)) {
         if (visited.insert(other).second) next.push_back(other);
       }
     }

@@ -99,7 +99,7 @@ struct Memory::Impl {
   void loadIntoRam(Node node);
   void evict(NodeId id);
   std::vector<NodeId> transferCandidates(std::size_t count) const;
-  std::vector<NodeId> ltmNeighbors(NodeId id) const;
+  std::vector<NodeId> linkedNodes(NodeId id) const;
   struct Returning;
   std::vector<NodeId> searchLongTermMemory(NodeId hypothesis);
   std::vector<Returning> readReturning(const std::vector<NodeId>& ids) const;
