@@ -179,13 +179,7 @@ void Memory::Impl::evict(NodeId id) {
     journal.dirty.erase(id);
   }
   const Node& node = nodes.at(id);
-  std::vector<dictionary::WordId> words;
-  words.reserve(node.word_counts.size());
-  for (const auto& [word, count] : node.word_counts) {
-    dictionary.removeReferences(word, id);
-    words.push_back(word);
-  }
-  dictionary.removeUnreferenced(words);
+  releaseWords(node);
   for (const auto& [other, link] : node.links) {
     if (nodes.count(other)) changed.insert(other);
   }
@@ -282,6 +276,10 @@ RetrievalResult Memory::retrieve(NodeId hypothesis) {
   memory.requireHealthy("Memory::retrieve");
   RetrievalResult result;
   if (hypothesis == kInvalidNodeId || !memory.nodes.count(hypothesis)) return result;
+  // Every node in RAM and nothing ever transferred: the walk could neither find an LTM node nor
+  // protect one from a transfer, and in a loop-dense map it visits thousands of nodes.
+  const bool transfers = memory.options.time_limit_ms > 0.0 || memory.options.working_memory_budget > 0;
+  if (!transfers && memory.stored_nodes == memory.nodes.size()) return result;
   const std::vector<NodeId> found =
       memory.guarded([&] { return memory.searchLongTermMemory(hypothesis); });
   const std::vector<Impl::Returning> returning =

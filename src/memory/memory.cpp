@@ -156,15 +156,23 @@ void Memory::Impl::removeAdjacent(NodeId node, NodeId other) {
                  adjacent.end());
 }
 
-// Deletes a node that was never written (rehearsal merged it into the previous one).
-void Memory::Impl::removeNode(NodeId id) {
-  Node& node = nodes.at(id);
+// The node leaves the inverted index; its words left without any reference leave the dictionary.
+// Returns the node's words.
+std::vector<dictionary::WordId> Memory::Impl::releaseWords(const Node& node) {
   std::vector<dictionary::WordId> words;
   words.reserve(node.word_counts.size());
   for (const auto& [word, count] : node.word_counts) {
-    dictionary.removeReferences(word, id);
+    dictionary.removeReferences(word, node.id);
     words.push_back(word);
   }
+  dictionary.removeUnreferenced(words);
+  return words;
+}
+
+// Deletes a node that was never written (rehearsal merged it into the previous one).
+void Memory::Impl::removeNode(NodeId id) {
+  Node& node = nodes.at(id);
+  const std::vector<dictionary::WordId> words = releaseWords(node);
   for (const auto& [other, link] : node.links) {
     const auto found = nodes.find(other);
     if (found != nodes.end()) {
@@ -173,7 +181,6 @@ void Memory::Impl::removeNode(NodeId id) {
       changed.insert(other);
     }
   }
-  dictionary.removeUnreferenced(words);
   for (dictionary::WordId word : words) {
     if (!dictionary.contains(word)) journal.unsaved_words.erase(word);
   }
@@ -331,7 +338,7 @@ const Node* Memory::node(NodeId id) const {
 
 const std::vector<NodeId>& Memory::shortTermMemory() const { return impl_->short_term; }
 
-std::vector<NodeId> Memory::workingMemory() const { return impl_->working; }
+const std::vector<NodeId>& Memory::workingMemory() const { return impl_->working; }
 
 bool Memory::inWorkingMemory(NodeId id) const {
   return std::find(impl_->working.begin(), impl_->working.end(), id) != impl_->working.end();

@@ -69,6 +69,7 @@ struct Memory::Impl {
   void link(const Link& link);
   void setAdjacent(NodeId node, NodeId other, bool loop_closure);
   void removeAdjacent(NodeId node, NodeId other);
+  std::vector<dictionary::WordId> releaseWords(const Node& node);
   void removeNode(NodeId id);
   void enterWorkingMemory(NodeId id);
   void flushShortTermMemory(std::vector<NodeId>* moved);

@@ -208,10 +208,11 @@ struct OptionEntry {
   std::function<bool(RtabmapOptions&, std::string_view)> set;
 };
 
-template <typename Section, typename Value>
-OptionEntry makeEntry(const char* section, Section RtabmapOptions::*section_member,
-                      const char* field, Value Section::*field_member, const char* default_value,
-                      const char* description) {
+// One option whose value `access` reaches inside RtabmapOptions (a field of a section, or of a
+// struct nested in one); `access` is generic, so it reads a const and writes a mutable struct.
+template <typename Value, typename Access>
+OptionEntry makeEntryWith(const char* section, const char* field, Access access,
+                          const char* default_value, const char* description) {
   OptionEntry entry;
   entry.section = section;
   entry.field = field;
@@ -219,16 +220,26 @@ OptionEntry makeEntry(const char* section, Section RtabmapOptions::*section_memb
   entry.type = Codec<Value>::type();
   entry.default_value = default_value;
   entry.description = description;
-  entry.get = [section_member, field_member](const RtabmapOptions& options) {
-    return Codec<Value>::format((options.*section_member).*field_member);
+  entry.get = [access](const RtabmapOptions& options) {
+    return Codec<Value>::format(access(options));
   };
-  entry.set = [section_member, field_member](RtabmapOptions& options, std::string_view text) {
+  entry.set = [access](RtabmapOptions& options, std::string_view text) {
     std::optional<Value> value = Codec<Value>::parse(text);
     if (!value) return false;
-    (options.*section_member).*field_member = std::move(*value);
+    access(options) = std::move(*value);
     return true;
   };
   return entry;
+}
+
+template <typename Section, typename Value>
+OptionEntry makeEntry(const char* section, Section RtabmapOptions::*section_member,
+                      const char* field, Value Section::*field_member, const char* default_value,
+                      const char* description) {
+  const auto access = [section_member, field_member](auto& options) -> auto& {
+    return (options.*section_member).*field_member;
+  };
+  return makeEntryWith<Value>(section, field, access, default_value, description);
 }
 
 // An option of a struct nested in a section (storage.sqlite.image_format is "storage.image_format").
@@ -237,23 +248,10 @@ OptionEntry makeNestedEntry(const char* section, Section RtabmapOptions::*sectio
                             Nested Section::*nested_member, const char* field,
                             Value Nested::*field_member, const char* default_value,
                             const char* description) {
-  OptionEntry entry;
-  entry.section = section;
-  entry.field = field;
-  entry.key = std::string(section) + "." + field;
-  entry.type = Codec<Value>::type();
-  entry.default_value = default_value;
-  entry.description = description;
-  entry.get = [=](const RtabmapOptions& options) {
-    return Codec<Value>::format((options.*section_member).*nested_member.*field_member);
+  const auto access = [section_member, nested_member, field_member](auto& options) -> auto& {
+    return (options.*section_member).*nested_member.*field_member;
   };
-  entry.set = [=](RtabmapOptions& options, std::string_view text) {
-    std::optional<Value> value = Codec<Value>::parse(text);
-    if (!value) return false;
-    (options.*section_member).*nested_member.*field_member = std::move(*value);
-    return true;
-  };
-  return entry;
+  return makeEntryWith<Value>(section, field, access, default_value, description);
 }
 
 // Names the field once, so that keys always spell the struct members.

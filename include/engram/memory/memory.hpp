@@ -184,7 +184,8 @@ class ENGRAM_EXPORT Memory {
   /// Ids in STM, oldest first.
   const std::vector<NodeId>& shortTermMemory() const;
   /// Ids in WM, by time of entry (oldest first).
-  std::vector<NodeId> workingMemory() const;
+  /// Valid until the next change of the memory.
+  const std::vector<NodeId>& workingMemory() const;
   bool inWorkingMemory(NodeId id) const;
   /// Nodes in RAM (WM and STM).
   std::size_t size() const;
