@@ -34,34 +34,111 @@ cv::Vec3b shade(std::uint64_t h, double brightness) {
   return {channel(0), channel(1), channel(2)};
 }
 
-// A wall: coarse panels of its own colour, fine blocks for corners, and every 6 m a poster
-// whose content depends on its position in the row only (the same on every wall: aliasing).
-cv::Vec3b wallColour(std::uint64_t seed, int wall, double u, double z) {
-  constexpr double kPosterSpacing = 6.0;
-  constexpr double kPosterWidth = 1.2;
-  const double along = std::fmod(u, kPosterSpacing);
-  if (along > 1.0 && along < 1.0 + kPosterWidth && z > 0.9 && z < 1.9) {
-    const auto poster =
-        static_cast<std::int64_t>(std::floor(u / kPosterSpacing)) % 3;  // three designs
-    const auto cu = static_cast<std::int64_t>(std::floor((along - 1.0) / 0.15));
-    const auto cz = static_cast<std::int64_t>(std::floor((z - 0.9) / 0.15));
-    return shade(hash(seed + 7, poster, cu, cz), 1.0);
-  }
-  const auto panel = static_cast<std::int64_t>(std::floor(u / 0.8));
-  const auto band = static_cast<std::int64_t>(std::floor(z / 0.6));
-  const auto fine_u = static_cast<std::int64_t>(std::floor(u / 0.2));
-  const auto fine_z = static_cast<std::int64_t>(std::floor(z / 0.2));
-  const double panel_light = 0.6 + 0.4 * unit(hash(seed, wall, panel, band));
-  return shade(hash(seed + 1, wall, fine_u, fine_z), panel_light);
+cv::Vec3b scaled(cv::Vec3b colour, double factor) {
+  for (int c = 0; c < 3; ++c)
+    colour[c] = static_cast<unsigned char>(std::clamp(colour[c] * factor, 0.0, 255.0));
+  return colour;
 }
 
+// A pale tint of a colour: the muted paints of a building's walls.
+cv::Vec3b tint(std::uint64_t h, double grey, double spread) {
+  cv::Vec3b colour;
+  for (int c = 0; c < 3; ++c) {
+    const double value = grey + spread * (2.0 * unit(mix(h + static_cast<std::uint64_t>(c))) - 1.0);
+    colour[c] = static_cast<unsigned char>(std::clamp(value, 0.0, 255.0));
+  }
+  return colour;
+}
+
+// Smooth value noise in [0, 1): hashed lattice values bilinearly interpolated, so that painted
+// surfaces are mottled without the sharp corners a feature detector would latch on to.
+double valueNoise(std::uint64_t seed, std::int64_t surface, double u, double z, double cell) {
+  const double fu = u / cell, fz = z / cell;
+  const auto iu = static_cast<std::int64_t>(std::floor(fu));
+  const auto iz = static_cast<std::int64_t>(std::floor(fz));
+  const double su = fu - iu, sz = fz - iz;
+  const auto at = [&](std::int64_t a, std::int64_t b) {
+    return unit(hash(seed, surface, iu + a, (iz + b) * 7919));
+  };
+  return (1 - sz) * ((1 - su) * at(0, 0) + su * at(1, 0)) +
+         sz * ((1 - su) * at(0, 1) + su * at(1, 1));
+}
+
+// Along every wall, a bay every 6 m holds a poster at [1.0, 2.2] m and may hold an item of that
+// wall alone in [2.8, 5.8] m.
+constexpr double kBay = 6.0;
+
+// Posters: three designs, chosen by the bay's index only, so the same poster hangs on many
+// walls (perceptual aliasing, as the paper's repeated doors and posters).
+bool poster(std::uint64_t seed, double u, double along, double z, cv::Vec3b& colour) {
+  if (along <= 1.0 || along >= 2.2 || z <= 0.9 || z >= 1.9) return false;
+  const auto design = static_cast<std::int64_t>(std::floor(u / kBay)) % 3;
+  const auto cu = static_cast<std::int64_t>(std::floor((along - 1.0) / 0.15));
+  const auto cz = static_cast<std::int64_t>(std::floor((z - 0.9) / 0.15));
+  colour = shade(hash(seed + 7, design, cu, cz), 1.0);
+  return true;
+}
+
+// The item of one bay, seen nowhere else: a framed mosaic picture or a notice board with
+// sheets of paper on it, of random size and place; about 40 % of the bays are left bare.
+bool uniqueItem(std::uint64_t seed, int wall, std::int64_t bay, double along, double z,
+                cv::Vec3b& colour) {
+  const std::uint64_t item = hash(seed + 17, wall, bay);
+  if (unit(item) < 0.4) return false;
+  const double width = 0.5 + 1.0 * unit(mix(item + 1));
+  const double tall = 0.4 + 0.5 * unit(mix(item + 2));
+  const double left = 2.8 + (3.0 - width) * unit(mix(item + 3));
+  const double bottom = 0.8 + 0.6 * unit(mix(item + 4));
+  const double x = along - left, y = z - bottom;
+  if (x < 0.0 || x > width || y < 0.0 || y > tall) return false;
+  if (unit(mix(item + 5)) < 0.5) {  // a picture: a dark frame around a mosaic
+    if (x < 0.04 || x > width - 0.04 || y < 0.04 || y > tall - 0.04) {
+      colour = {30, 35, 45};
+      return true;
+    }
+    const double cell = 0.06 + 0.08 * unit(mix(item + 6));
+    colour = shade(hash(item, static_cast<std::int64_t>(std::floor(x / cell)),
+                        static_cast<std::int64_t>(std::floor(y / cell))),
+                   1.0);
+    return true;
+  }
+  colour = {70, 110, 150};  // cork
+  const int sheets = 2 + static_cast<int>(4 * unit(mix(item + 7)));
+  for (int k = 0; k < sheets; ++k) {  // A4 sheets, each with lines of text
+    const std::uint64_t sheet = hash(item, k, 99);
+    const double sx = (width - 0.21) * unit(mix(sheet + 1));
+    const double sy = (tall - 0.3) * unit(mix(sheet + 2));
+    if (x < sx || x > sx + 0.21 || y < sy || y > sy + 0.3) continue;
+    const double line = (sy + 0.3 - y) / 0.02;  // from the top, in lines of 2 cm
+    const bool text = line > 2.0 && line < 13.0 && std::fmod(line, 1.0) < 0.45 && x - sx > 0.02 &&
+                      x - sx < 0.19 - 0.1 * unit(hash(sheet, static_cast<std::int64_t>(line), 3));
+    colour = text ? cv::Vec3b(40, 40, 40) : cv::Vec3b(235, 240, 240);
+  }
+  return true;
+}
+
+// A wall as painted plaster: the wall's own paint, faintly mottled, a dark skirting board, and
+// the posters and items of its bays.
+cv::Vec3b wallColour(std::uint64_t seed, int wall, double u, double z) {
+  const double along = u - kBay * std::floor(u / kBay);
+  cv::Vec3b colour;
+  if (poster(seed, u, along, z, colour)) return colour;
+  if (uniqueItem(seed, wall, static_cast<std::int64_t>(std::floor(u / kBay)), along, z, colour))
+    return colour;
+  if (z < 0.1) return {45, 50, 55};  // skirting board
+  const cv::Vec3b paint = tint(hash(seed + 19, wall, 0), 175.0, 30.0);
+  return scaled(paint, 0.92 + 0.16 * valueNoise(seed + 23, wall, u, z, 0.3));
+}
+
+// Floor: 0.6 m tiles of two close shades, the same everywhere (its corners all look alike).
 cv::Vec3b floorColour(std::uint64_t seed, double x, double y) {
   const auto tx = static_cast<std::int64_t>(std::floor(x / 0.6));
   const auto ty = static_cast<std::int64_t>(std::floor(y / 0.6));
-  const double light = ((tx + ty) % 2 == 0) ? 0.55 : 0.8;
-  return shade(hash(seed + 2, tx, ty), light);
+  const double light = ((tx + ty) % 2 == 0) ? 0.85 : 0.95;
+  return scaled(tint(seed + 2, 150.0, 10.0), light + 0.03 * unit(hash(seed + 2, tx, ty)));
 }
 
+// Ceiling: 1.2 m off-white tiles, a lamp in every third.
 cv::Vec3b ceilingColour(std::uint64_t seed, double x, double y) {
   const auto tx = static_cast<std::int64_t>(std::floor(x / 1.2));
   const auto ty = static_cast<std::int64_t>(std::floor(y / 1.2));
@@ -69,7 +146,7 @@ cv::Vec3b ceilingColour(std::uint64_t seed, double x, double y) {
   const double fy = y / 1.2 - std::floor(y / 1.2);
   const bool lamp = fx > 0.3 && fx < 0.7 && fy > 0.4 && fy < 0.6 && (tx + ty) % 3 == 0;
   if (lamp) return {250, 250, 250};
-  return shade(hash(seed + 3, tx, ty), 0.9);
+  return scaled(cv::Vec3b(205, 210, 210), 0.95 + 0.05 * unit(hash(seed + 3, tx, ty)));
 }
 
 // Door frames and name plates, identical at every door (perceptual aliasing): `edge` is the

@@ -82,11 +82,13 @@ WorldSummary writeWorld(const FloorPlan& plan, const WorldOptions& options,
   std::vector<PoseSample> all_frames;
   for (int s = 0; s < options.sessions; ++s) {
     const auto& waypoints = plan.sessions[static_cast<std::size_t>(s)];
-    for (std::size_t k = 0; k + 1 < waypoints.size(); ++k)
-      summary.path_length_m += (waypoints[k + 1] - waypoints[k]).norm();
     std::vector<PoseSample> truth = samplePath(waypoints, options.motion, 1000.0 * (s + 1));
     if (options.max_frames > 0 && static_cast<long>(truth.size()) > options.max_frames) {
       truth.resize(static_cast<std::size_t>(options.max_frames));
+    }
+    for (std::size_t k = 1; k < truth.size(); ++k) {
+      summary.path_length_m +=
+          (truth[k].T_world_robot.translation() - truth[k - 1].T_world_robot.translation()).norm();
     }
     const std::vector<Transform> odometry = integrateOdometry(truth, options.odometry, random);
     const std::filesystem::path folder = root / ("session_" + std::to_string(s + 1));

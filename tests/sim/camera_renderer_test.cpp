@@ -88,6 +88,31 @@ TEST(RenderRgbd, IsDeterministicAndTexturedEnoughForCorners) {
   EXPECT_GT(corners.size(), 200u);
 }
 
+TEST(RenderRgbd, TheSamePosterHangsOnDifferentWalls) {
+  // Perceptual aliasing by construction: the first bay of walls 0 (y = 0) and 2 (y = 6) holds
+  // the same poster (u in [1.0, 2.2] m, z in [0.9, 1.9] m). Seen face-on from 3 m, it fills the
+  // same pixels in both views, while the painted walls around it differ.
+  const WallRayCaster caster(room());
+  const CameraModel camera = defaultCamera();
+  const RgbdImages south = renderRgbd(caster, makePlanarTransform(1.6, 3.0, -M_PI / 2.0), camera,
+                                      DepthModel{}, 42, nullptr);
+  const RgbdImages north = renderRgbd(caster, makePlanarTransform(8.4, 3.0, M_PI / 2.0), camera,
+                                      DepthModel{}, 42, nullptr);
+  const cv::Rect poster(230, 25, 180, 150);  // inside the poster's 210 x 175 pixels
+  const auto sameFraction = [&](const RgbdImages& a, const RgbdImages& b) {
+    cv::Mat same;
+    cv::compare(a.rgb(poster).reshape(1), b.rgb(poster).reshape(1), same, cv::CMP_EQ);
+    return static_cast<double>(cv::countNonZero(same)) / static_cast<double>(same.total());
+  };
+  // Pixels on the poster's cell borders may round to either cell; the rest match.
+  EXPECT_GT(sameFraction(south, north), 0.95) << "the same poster";
+  const RgbdImages other_design = renderRgbd(caster, makePlanarTransform(7.6, 3.0, -M_PI / 2.0),
+                                             camera, DepthModel{}, 42, nullptr);
+  EXPECT_LT(sameFraction(south, other_design), 0.5) << "the next bay's poster is another design";
+  const cv::Rect paint(20, 330, 600, 100);  // the wall below the poster
+  EXPECT_GT(cv::norm(south.rgb(paint), north.rgb(paint), cv::NORM_L1), 0.0) << "other walls";
+}
+
 TEST(RenderRgbd, PhotographsCoverTheWallsWhenGiven) {
   const WallRayCaster caster(room());
   // A photograph of four coloured quadrants: the wall ahead shows its colours.

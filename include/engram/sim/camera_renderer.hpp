@@ -1,5 +1,5 @@
 // The simulated RGB-D camera (issue 7): colour and depth by ray casting the floor plan (walls,
-// floor, ceiling), with procedural textures. WORK IN PROGRESS on branch `sim`.
+// floor, ceiling), with procedural textures.
 #pragma once
 
 #include <cstdint>
@@ -31,8 +31,9 @@ struct ENGRAM_SIM_EXPORT RgbdImages {
 };
 
 /// Renders what `camera` on the robot at T_world_robot sees. Surfaces are textured from
-/// `texture_seed` (each wall its own pattern, with posters repeated across walls: perceptual
-/// aliasing), or, when `photos` is given and not empty, walls show photograph (wall index mod
+/// `texture_seed` (docs/floor_plan.md): each wall its own smoothly mottled paint with items of
+/// its own, and posters, door frames, floor tiles and lamps repeated everywhere (perceptual
+/// aliasing); or, when `photos` is given and not empty, walls show photograph (wall index mod
 /// count), each spanning the wall's height and repeated along it at its aspect ratio; the ray
 /// casting makes the mapping perspective-correct. Exact when depth.noise is 0 (then `random`
 /// may be null).

@@ -1,5 +1,4 @@
-// Robot motion along a session's waypoints and its drifting wheel odometry (issue 7).
-// WORK IN PROGRESS on branch `sim`.
+// Robot motion along a session's waypoints and its drifting wheel odometry.
 #pragma once
 
 #include <random>
@@ -13,9 +12,10 @@
 namespace engram::sim {
 
 struct ENGRAM_SIM_EXPORT MotionOptions {
-  double speed = 0.8;      ///< m/s, walking speed on straight legs
-  double turn_rate = 0.8;  ///< rad/s, turning on the spot at waypoints
-  double rate_hz = 1.0;    ///< frames per second (the paper's 1 Hz)
+  double speed = 0.8;        ///< m/s, walking speed on straight legs
+  double turn_rate = 0.8;    ///< rad/s, the highest yaw rate (it slows the robot on arcs)
+  double turn_radius = 0.5;  ///< m, corners are rounded by arcs of this radius (0: on the spot)
+  double rate_hz = 1.0;      ///< frames per second (the paper's 1 Hz)
 };
 
 struct ENGRAM_SIM_EXPORT PoseSample {
@@ -24,9 +24,13 @@ struct ENGRAM_SIM_EXPORT PoseSample {
 };
 
 /// The robot's poses at `rate_hz` while it drives the waypoints: it starts at the first one
-/// facing the first leg, drives each leg straight at `speed` and turns on the spot towards the
-/// next at `turn_rate`. Stamps start at `start_stamp`; the last pose is the last waypoint.
-/// Precondition: at least two waypoints, positive speed, turn rate and rate (checked).
+/// facing the first leg and drives the legs straight at `speed`, rounding each corner by an arc
+/// tangent to both legs, of radius `turn_radius` up to a quarter turn and tighter beyond (the
+/// arc starts at most `turn_radius` and half a leg before the corner; a U-turn is made on the
+/// spot). On arcs the speed drops so that the yaw rate stays <= `turn_rate`. The heading is
+/// continuous and always the direction of motion. Stamps start at `start_stamp`; the last pose
+/// is the last waypoint. Preconditions (checked): at least two waypoints, no two consecutive
+/// ones equal, positive speed, turn rate and rate, turn_radius >= 0.
 ENGRAM_SIM_EXPORT std::vector<PoseSample> samplePath(const std::vector<Eigen::Vector2d>& waypoints,
                                                      const MotionOptions& options,
                                                      double start_stamp = 0.0);

@@ -1,6 +1,6 @@
 // A whole simulated multi-session run written to disk (issue 7): per session a TUM RGB-D
 // folder with odometry, laser and ground truth, and the loop-closure ground truth over every
-// frame of every session. WORK IN PROGRESS on branch `sim`.
+// frame of every session.
 #pragma once
 
 #include <cstdint>
@@ -44,7 +44,7 @@ struct ENGRAM_SIM_EXPORT WorldOptions {
 
 struct ENGRAM_SIM_EXPORT WorldSummary {
   std::vector<long> frames_per_session;
-  double path_length_m = 0.0;
+  double path_length_m = 0.0;  ///< driven by the recorded frames (chords between frames)
   long frames_with_loop_closure = 0;
 };
 
