@@ -19,6 +19,7 @@ target_sources(engram PRIVATE
   io/occupancy_grid_io.cpp
   io/point_cloud_io.cpp
   io/pose_graph_io.cpp
+  io/relations_io.cpp
   io/g2o_format.cpp
   io/toro_format.cpp
   io/text_fields.cpp
@@ -65,6 +66,8 @@ target_sources(engram PRIVATE
   loop/likelihood.cpp
   # eval
   eval/loop_closure_evaluation.cpp
+  eval/relations.cpp
+  eval/trajectory_evaluation.cpp
   # facade
   rtabmap/options_io.cpp
   rtabmap/rtabmap.cpp)
