@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <string>
 #include <utility>
 
@@ -128,6 +129,41 @@ PrecisionSweep bestRecallAtFullPrecision(const io::LoopClosureGroundTruth& groun
   sweep.threshold = clean ? clean->first : 1.0 + highest_value.value_or(0.0);
   sweep.score = scoreDetections(ground_truth, redecideDetections(detections, sweep.threshold));
   return sweep;
+}
+
+std::vector<FrameDetection> detectionsFromStatistics(
+    const std::vector<storage::FrameStatistics>& statistics, std::size_t* unmapped) {
+  std::map<NodeId, std::size_t> creator;  // node -> 0-based frame that made it
+  for (const storage::FrameStatistics& row : statistics) {
+    if (row.frame_index < 1) {
+      throw DataError("frame statistics: frame_index " + std::to_string(row.frame_index) +
+                      " (node " + std::to_string(row.node_id) + "), violated: >= 1");
+    }
+    if (row.node_id != kInvalidNodeId)
+      creator.emplace(row.node_id, static_cast<std::size_t>(row.frame_index - 1));
+  }
+  std::size_t missing = 0;
+  const auto frameOf = [&](NodeId id) -> std::optional<std::size_t> {
+    if (id == kInvalidNodeId) return std::nullopt;
+    const auto it = creator.find(id);
+    if (it == creator.end()) {
+      ++missing;
+      return std::nullopt;
+    }
+    return it->second;
+  };
+  std::vector<FrameDetection> detections;
+  detections.reserve(statistics.size());
+  for (const storage::FrameStatistics& row : statistics) {
+    FrameDetection detection;
+    detection.frame = static_cast<std::size_t>(row.frame_index - 1);
+    detection.match = frameOf(row.loop_closure_id);
+    detection.hypothesis_frame = frameOf(row.hypothesis_id);
+    detection.hypothesis_value = row.hypothesis_value;
+    detections.push_back(detection);
+  }
+  if (unmapped != nullptr) *unmapped = missing;
+  return detections;
 }
 
 }  // namespace engram::eval

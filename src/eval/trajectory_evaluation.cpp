@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include <Eigen/SVD>
@@ -150,8 +151,10 @@ RpeResult relativePoseError(const io::Trajectory& ground_truth, const io::Trajec
   std::size_t l = 0;
   for (std::size_t k = 0; k < n; ++k) {
     l = std::max(l, k + 1);
-    // A tolerance on the delta so that e.g. 1.0 frames or 0.1 s of 10 Hz stamps are reached.
-    const double tolerance = 1e-9 * std::max(1.0, std::abs(position[k]));
+    // A tolerance on the delta so that e.g. 0.1 s between 10 Hz stamps is reached despite
+    // rounding: relative to the delta, plus a few ulp of the coordinate (Unix stamps ~1e9 s).
+    const double tolerance = 1e-9 * options.delta +
+                             8.0 * std::numeric_limits<double>::epsilon() * std::abs(position[k]);
     while (l < n && position[l] - position[k] < options.delta - tolerance) ++l;
     if (l >= n) break;
     const Transform truth_motion =

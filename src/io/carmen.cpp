@@ -157,12 +157,15 @@ Transform readPose(const TextFields& fields, std::size_t index, std::string_view
   return makePlanarTransform(x, y, theta);
 }
 
-/// Checks the trailing "ipc_timestamp hostname logger_timestamp" from `index`; returns the ipc
-/// timestamp, the time the message was sent.
-double readTimestamps(const TextFields& fields, std::size_t index, std::string_view what) {
-  const double ipc_stamp = fields.finiteDouble(index, what);
-  fields.finiteDouble(index + 2, what);  // The logger's clock, unused but must be a number.
-  return ipc_stamp;
+/// The trailing "ipc_timestamp hostname logger_timestamp" from `index`: the time the message
+/// was sent, and the logger's clock (seconds since the log started).
+struct Timestamps {
+  double ipc = 0.0;
+  double logger = 0.0;
+};
+
+Timestamps readTimestamps(const TextFields& fields, std::size_t index, std::string_view what) {
+  return {fields.finiteDouble(index, what), fields.finiteDouble(index + 2, what)};
 }
 
 /// The laser and robot poses of a laser line from `index` (laser pose first), and the stamp.
@@ -183,7 +186,9 @@ CarmenOdometry parseOdometry(const TextFields& fields) {
   odometry.translational_velocity = fields.finiteDouble(4, kWhat);
   odometry.rotational_velocity = fields.finiteDouble(5, kWhat);
   fields.finiteDouble(6, kWhat);  // Acceleration: checked, not kept.
-  odometry.stamp = readTimestamps(fields, 7, kWhat);
+  const Timestamps stamps = readTimestamps(fields, 7, kWhat);
+  odometry.stamp = stamps.ipc;
+  odometry.logger_stamp = stamps.logger;
   return odometry;
 }
 
@@ -202,7 +207,9 @@ CarmenLaser parseFrontOrRearLaser(const TextFields& fields, CarmenLaser::Source 
   setBeamGeometry(laserGeometry(beam_count, params), laser.scan);
   readRanges(fields, 2, beam_count, options.max_valid_range, what, laser.scan);
   readLaserPoses(fields, 2 + beams, what, laser);
-  laser.stamp = readTimestamps(fields, 8 + beams, what);
+  const Timestamps stamps = readTimestamps(fields, 8 + beams, what);
+  laser.stamp = stamps.ipc;
+  laser.logger_stamp = stamps.logger;
   return laser;
 }
 
@@ -258,7 +265,9 @@ CarmenLaser parseRobotLaser(const TextFields& fields, const CarmenReadOptions& o
   for (std::size_t index = poses + 6; index < poses + 11; ++index) {
     fields.finiteDouble(index, kWhat);  // tv rv forward_safety side_safety turn_axis.
   }
-  laser.stamp = readTimestamps(fields, poses + 11, kWhat);
+  const Timestamps stamps = readTimestamps(fields, poses + 11, kWhat);
+  laser.stamp = stamps.ipc;
+  laser.logger_stamp = stamps.logger;
   return laser;
 }
 

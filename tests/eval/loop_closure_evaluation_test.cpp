@@ -199,5 +199,40 @@ TEST(LoopClosureEvaluationSamples, PerfectDetectorOnSamplesGroundTruthHasRecallO
   EXPECT_EQ(sweep.score.precision, 1.0);
 }
 
+TEST(DetectionsFromStatistics, NumbersFramesOverTheDatabaseAndNodesByTheirFirstFrame) {
+  // Frames 1..5 over two sessions; frame 3 was merged into node 11 (rehearsal); frame 5 closes
+  // a loop with node 11, made by frame 2; frame 4's hypothesis names node 99, never created.
+  std::vector<storage::FrameStatistics> rows(5);
+  const NodeId nodes[] = {10, 11, 11, 20, 21};
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    rows[k].frame_index = static_cast<std::int64_t>(k + 1);
+    rows[k].node_id = nodes[k];
+  }
+  rows[3].hypothesis_id = 99;
+  rows[3].hypothesis_value = 0.2;
+  rows[4].hypothesis_id = 11;
+  rows[4].hypothesis_value = 0.7;
+  rows[4].loop_closure_id = 11;
+  std::size_t unmapped = 0;
+  const std::vector<FrameDetection> detections = detectionsFromStatistics(rows, &unmapped);
+  ASSERT_EQ(detections.size(), 5u);
+  EXPECT_EQ(detections[4].frame, 4u);
+  EXPECT_EQ(detections[4].match, std::optional<std::size_t>(1));
+  EXPECT_EQ(detections[4].hypothesis_frame, std::optional<std::size_t>(1));
+  EXPECT_DOUBLE_EQ(detections[4].hypothesis_value, 0.7);
+  EXPECT_FALSE(detections[3].match.has_value());
+  EXPECT_FALSE(detections[3].hypothesis_frame.has_value());
+  EXPECT_EQ(unmapped, 1u);
+
+  cv::Mat matrix = cv::Mat::zeros(5, 5, CV_8UC1);
+  matrix.at<std::uint8_t>(4, 1) = 255;
+  const LoopClosureScore score = scoreDetections(io::LoopClosureGroundTruth(matrix), detections);
+  EXPECT_EQ(score.true_positives, 1u);
+  EXPECT_EQ(score.false_positives, 0u);
+
+  rows[0].frame_index = 0;
+  EXPECT_THROW(detectionsFromStatistics(rows), DataError);
+}
+
 }  // namespace
 }  // namespace engram::eval

@@ -171,6 +171,14 @@ TEST(RelativePoseError, MeasuresEachStepsError) {
   two.unit = DeltaUnit::kSeconds;
   EXPECT_NEAR(relativePoseError(truth, estimate, two).translation.mean, error.translation().norm(),
               1e-12);
+  for (auto* trajectory : {&truth, &estimate}) {  // Unix stamps: 1e9 s, 10 Hz
+    for (auto& pose : *trajectory) pose.stamp = 1311868164.0 + 0.1 * pose.stamp;
+  }
+  two.delta = 0.2;
+  EXPECT_EQ(relativePoseError(truth, estimate, two).translation.count, 9u);
+  EXPECT_NEAR(relativePoseError(truth, estimate, two).translation.mean,
+              error.translation().norm(), 1e-12);
+  two.delta = 2.0;
   two.unit = DeltaUnit::kMetres;  // along the ground truth, 1 m per frame
   EXPECT_NEAR(relativePoseError(truth, estimate, two).translation.mean, error.translation().norm(),
               1e-12);

@@ -133,8 +133,10 @@ TEST(CarmenRealData, IntelHasAllFrontLaserScansOdometryAndParams) {
   const CarmenLaser& first = log.lasers.front();
   EXPECT_FLOAT_EQ(first.scan.ranges.front(), 1.07F);
   EXPECT_DOUBLE_EQ(first.stamp, 976052857.337530);
+  EXPECT_DOUBLE_EQ(first.logger_stamp, 0.000246) << "the logger's clock, the line's last field";
   EXPECT_NEAR(engram::yawOf(first.T_world_laser), -0.002458, 1e-12);
   EXPECT_DOUBLE_EQ(log.odometry.front().stamp, 976052857.337284);
+  EXPECT_DOUBLE_EQ(log.odometry.front().logger_stamp, 0.0);
 }
 
 TEST(CarmenRealData, IntelBeamGeometrySpansHalfACircleFromMinusNinetyDegrees) {

@@ -8,6 +8,7 @@
 
 #include "engram/export.hpp"
 #include "engram/io/loop_closure_ground_truth.hpp"
+#include "engram/storage/storage.hpp"
 
 namespace engram::eval {
 
@@ -67,5 +68,14 @@ ENGRAM_EXPORT PrecisionSweep bestRecallAtFullPrecision(
 /// The detections re-decided with `threshold` as described above (for tools and tests).
 ENGRAM_EXPORT std::vector<FrameDetection> redecideDetections(
     const std::vector<FrameDetection>& detections, double threshold);
+
+/// The detections recorded in a database's per-frame statistics, numbered as the ground truth
+/// of a run over every frame of every session in order: frame = frame_index - 1, and a node
+/// (loop closure, hypothesis) is the frame that created it, the first frame whose row names it.
+/// A loop closure or hypothesis on a node that no row created (e.g. a node of a database the
+/// statistics do not cover) has no frame: the detection's match (or hypothesis) is then left
+/// out and `unmapped` (when given) counts it.
+ENGRAM_EXPORT std::vector<FrameDetection> detectionsFromStatistics(
+    const std::vector<storage::FrameStatistics>& statistics, std::size_t* unmapped = nullptr);
 
 }  // namespace engram::eval

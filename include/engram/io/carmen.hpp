@@ -16,7 +16,8 @@ namespace engram::io {
 
 /// An ODOM line: the robot's odometry pose (planar) and velocities.
 struct CarmenOdometry {
-  double stamp = 0.0;       ///< The line's timestamp field (the first one after the data).
+  double stamp = 0.0;         ///< The line's ipc timestamp (the first one after the data), seconds.
+  double logger_stamp = 0.0;  ///< The logger's clock (the last field), seconds from log start.
   Transform T_odom_robot = Transform::Identity();
   double translational_velocity = 0.0;  ///< m/s
   double rotational_velocity = 0.0;     ///< rad/s
@@ -26,7 +27,10 @@ struct CarmenOdometry {
 struct CarmenLaser {
   enum class Source { kFrontLaser, kRearLaser, kRobotLaser };
   Source source = Source::kFrontLaser;
-  double stamp = 0.0;
+  double stamp = 0.0;  ///< The line's ipc timestamp, seconds.
+  /// The logger's clock, seconds from the start of the log. The corrected logs of the Freiburg
+  /// benchmark (laser/corrected) keep it as both of their timestamps: match them on it.
+  double logger_stamp = 0.0;
   /// Ranges with the beam geometry; `scan.T_robot_laser` is the laser's pose relative to the
   /// robot pose of the same line (from the two poses the line carries).
   LaserScan scan;
@@ -56,7 +60,7 @@ struct CarmenLog {
   std::vector<CarmenOdometry> odometry;
   std::vector<CarmenLaser> lasers;
   std::map<std::string, std::string> params;  ///< PARAM name -> value.
-  std::size_t skipped_messages = 0;            ///< Lines of known but unused message types.
+  std::size_t skipped_messages = 0;           ///< Lines of known but unused message types.
 };
 
 /// Reads a CARMEN log. FLASER beams (n values) cover 180 degrees from -90 degrees unless PARAMs
@@ -65,6 +69,7 @@ struct CarmenLog {
 /// their own start angle, field of view and resolution.
 /// Throws IoError (file, compression) or ParseError (file and line: truncated line, wrong count,
 /// NaN, unknown tag).
-ENGRAM_EXPORT CarmenLog readCarmenLog(const std::string& path, const CarmenReadOptions& options = {});
+ENGRAM_EXPORT CarmenLog readCarmenLog(const std::string& path,
+                                      const CarmenReadOptions& options = {});
 
 }  // namespace engram::io

@@ -1,0 +1,322 @@
+// engram-eval: trajectory and loop-closure evaluation, the numbers users judge a SLAM run by.
+//
+//   engram-eval ate GT EST [--max-difference S] [--offset S] [--no-align] [--scale]
+//                          [--gt-times F] [--est-times F] [--json]
+//   engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S] [--offset S]
+//                          [--gt-times F] [--est-times F] [--json]
+//   engram-eval relations REL EST [--max-difference S] [--json]
+//   engram-eval lcd GT_MATRIX MAP.db [--json]
+//
+// Trajectories are TUM ("stamp tx ty tz qx qy qz qw") or KITTI (12 numbers per line, stamps
+// the line index unless a times file is given), told apart by their first line; a CARMEN log
+// (.clf, .log, optionally .gz/.bz2) stands for the laser poses of its laser lines, stamped with
+// the logger's clock (as the corrected logs of the Freiburg benchmark are). REL is a
+// relations file ("t1 t2 x y z roll pitch yaw") or a CARMEN log, whose consecutive laser poses
+// then give the relations (e.g. the corrected logs of the Freiburg benchmark). Exit status: 0 on
+// success, 2 on bad input.
+#include <engram/core/errors.hpp>
+#include <engram/eval/loop_closure_evaluation.hpp>
+#include <engram/eval/relations.hpp>
+#include <engram/eval/trajectory_evaluation.hpp>
+#include <engram/io/carmen.hpp>
+#include <engram/io/loop_closure_ground_truth.hpp>
+#include <engram/io/relations_io.hpp>
+#include <engram/io/trajectory_io.hpp>
+#include <engram/storage/sqlite_storage.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+constexpr double kDegreesPerRadian = 180.0 / M_PI;
+
+[[noreturn]] void usage(const std::string& problem) {
+  std::fprintf(
+      stderr,
+      "engram-eval: %s\n"
+      "usage: engram-eval ate GT EST [--max-difference S] [--offset S] [--no-align] [--scale]\n"
+      "                              [--gt-times F] [--est-times F] [--json]\n"
+      "       engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S]\n"
+      "                              [--offset S] [--gt-times F] [--est-times F] [--json]\n"
+      "       engram-eval relations REL EST [--max-difference S] [--json]\n"
+      "       engram-eval lcd GT_MATRIX MAP.db [--json]\n",
+      problem.c_str());
+  std::exit(2);
+}
+
+struct Arguments {
+  std::string command;
+  std::vector<std::string> inputs;
+  std::optional<double> max_difference;
+  double offset = 0.0;
+  bool align = true;
+  bool scale = false;
+  double delta = 1.0;
+  engram::eval::DeltaUnit unit = engram::eval::DeltaUnit::kFrames;
+  std::optional<std::string> gt_times, est_times;
+  bool json = false;
+};
+
+double parseNumber(const std::string& flag, const char* text) {
+  char* end = nullptr;
+  const double value = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(value))
+    usage(flag + " expects a number, got '" + text + "'");
+  return value;
+}
+
+Arguments parse(int argc, char** argv) {
+  if (argc < 2) usage("missing command (ate, rpe, relations or lcd)");
+  Arguments arguments;
+  arguments.command = argv[1];
+  for (int i = 2; i < argc; ++i) {
+    const std::string flag = argv[i];
+    const auto value = [&]() -> const char* {
+      if (i + 1 >= argc) usage(flag + " expects a value");
+      return argv[++i];
+    };
+    if (flag == "--max-difference") {
+      arguments.max_difference = parseNumber(flag, value());
+    } else if (flag == "--offset") {
+      arguments.offset = parseNumber(flag, value());
+    } else if (flag == "--no-align") {
+      arguments.align = false;
+    } else if (flag == "--scale") {
+      arguments.scale = true;
+    } else if (flag == "--delta") {
+      arguments.delta = parseNumber(flag, value());
+    } else if (flag == "--unit") {
+      const std::string unit = value();
+      if (unit == "frames") {
+        arguments.unit = engram::eval::DeltaUnit::kFrames;
+      } else if (unit == "s") {
+        arguments.unit = engram::eval::DeltaUnit::kSeconds;
+      } else if (unit == "m") {
+        arguments.unit = engram::eval::DeltaUnit::kMetres;
+      } else {
+        usage("--unit must be frames, s or m, got '" + unit + "'");
+      }
+    } else if (flag == "--gt-times") {
+      arguments.gt_times = value();
+    } else if (flag == "--est-times") {
+      arguments.est_times = value();
+    } else if (flag == "--json") {
+      arguments.json = true;
+    } else if (!flag.empty() && flag[0] == '-') {
+      usage("unknown option " + flag);
+    } else {
+      arguments.inputs.push_back(flag);
+    }
+  }
+  if (arguments.inputs.size() != 2)
+    usage(arguments.command + " takes two files, got " + std::to_string(arguments.inputs.size()));
+  return arguments;
+}
+
+bool endsWith(const std::string& text, const std::string& suffix) {
+  return text.size() >= suffix.size() &&
+         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+bool isCarmenLog(const std::string& path) {
+  std::string name = path;
+  for (const char* compression : {".gz", ".bz2"}) {
+    if (endsWith(name, compression)) name.resize(name.size() - std::string(compression).size());
+  }
+  return endsWith(name, ".clf") || endsWith(name, ".log");
+}
+
+// The number of fields on the first line that is not blank or a comment (0 when none).
+std::size_t fieldsOnFirstLine(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw engram::IoError(path, "cannot open for reading");
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream words(line);
+    std::string word;
+    if (!(words >> word) || word[0] == '#') continue;
+    std::size_t count = 1;
+    while (words >> word) ++count;
+    return count;
+  }
+  return 0;
+}
+
+engram::io::Trajectory laserPoses(const std::string& path) {
+  engram::io::CarmenReadOptions options;
+  options.skip_unknown_messages = true;
+  const engram::io::CarmenLog log = engram::io::readCarmenLog(path, options);
+  engram::io::Trajectory trajectory;
+  for (const auto& laser : log.lasers)
+    trajectory.push_back({laser.logger_stamp, laser.T_world_laser});
+  return trajectory;
+}
+
+engram::io::Trajectory readTrajectory(const std::string& path,
+                                      const std::optional<std::string>& times) {
+  if (isCarmenLog(path)) return laserPoses(path);
+  if (fieldsOnFirstLine(path) == 12) return engram::io::readKittiTrajectory(path, times);
+  return engram::io::readTumTrajectory(path);
+}
+
+engram::io::AssociationOptions association(const Arguments& arguments) {
+  engram::io::AssociationOptions options;
+  if (arguments.max_difference) options.max_difference = *arguments.max_difference;
+  options.offset = arguments.offset;
+  return options;
+}
+
+void printStatistics(const char* name, const engram::eval::ErrorStatistics& s, double factor,
+                     const char* unit) {
+  std::printf("%s: rmse %.6f %s, mean %.6f, median %.6f, std %.6f, min %.6f, max %.6f (%zu)\n",
+              name, s.rmse * factor, unit, s.mean * factor, s.median * factor, s.std * factor,
+              s.min * factor, s.max * factor, s.count);
+}
+
+std::string jsonStatistics(const engram::eval::ErrorStatistics& s) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof buffer,
+                "{\"count\": %zu, \"rmse\": %.9g, \"mean\": %.9g, \"median\": %.9g, \"std\": "
+                "%.9g, \"min\": %.9g, \"max\": %.9g}",
+                s.count, s.rmse, s.mean, s.median, s.std, s.min, s.max);
+  return buffer;
+}
+
+void ate(const Arguments& arguments) {
+  engram::eval::AteOptions options;
+  options.association = association(arguments);
+  options.align = arguments.align;
+  options.with_scale = arguments.scale;
+  const auto truth = readTrajectory(arguments.inputs[0], arguments.gt_times);
+  const auto estimate = readTrajectory(arguments.inputs[1], arguments.est_times);
+  const engram::eval::AteResult result =
+      engram::eval::absoluteTrajectoryError(truth, estimate, options);
+  if (arguments.json) {
+    std::printf("{\"pairs\": %zu, \"scale\": %.9g, \"translation_m\": %s}\n", result.pairs.size(),
+                result.alignment.scale, jsonStatistics(result.translation).c_str());
+    return;
+  }
+  std::printf("%zu of %zu ground-truth and %zu estimated poses associated\n", result.pairs.size(),
+              truth.size(), estimate.size());
+  if (arguments.scale) std::printf("scale %.6f\n", result.alignment.scale);
+  printStatistics("absolute trajectory error", result.translation, 1.0, "m");
+}
+
+void rpe(const Arguments& arguments) {
+  engram::eval::RpeOptions options;
+  options.association = association(arguments);
+  options.delta = arguments.delta;
+  options.unit = arguments.unit;
+  const engram::eval::RpeResult result = engram::eval::relativePoseError(
+      readTrajectory(arguments.inputs[0], arguments.gt_times),
+      readTrajectory(arguments.inputs[1], arguments.est_times), options);
+  if (arguments.json) {
+    std::printf("{\"pairs\": %zu, \"translation_m\": %s, \"rotation_rad\": %s}\n", result.pairs,
+                jsonStatistics(result.translation).c_str(),
+                jsonStatistics(result.rotation).c_str());
+    return;
+  }
+  std::printf("%zu associated poses, %zu pairs %g %s apart\n", result.pairs,
+              result.translation.count, arguments.delta,
+              arguments.unit == engram::eval::DeltaUnit::kFrames    ? "frames"
+              : arguments.unit == engram::eval::DeltaUnit::kSeconds ? "s"
+                                                                    : "m");
+  printStatistics("translation", result.translation, 1.0, "m");
+  printStatistics("rotation", result.rotation, kDegreesPerRadian, "deg");
+}
+
+void relations(const Arguments& arguments) {
+  const std::string& reference = arguments.inputs[0];
+  const std::vector<engram::eval::Relation> relations =
+      isCarmenLog(reference) ? engram::eval::consecutiveRelations(laserPoses(reference))
+                             : engram::io::readRelations(reference);
+  engram::eval::RelationsOptions options;
+  if (arguments.max_difference) options.max_difference = *arguments.max_difference;
+  const engram::eval::RelationsResult result = engram::eval::evaluateRelations(
+      relations, readTrajectory(arguments.inputs[1], std::nullopt), options);
+  if (arguments.json) {
+    std::printf(
+        "{\"relations\": %zu, \"evaluated\": %zu, \"translation_m\": %s, \"rotation_rad\": %s, "
+        "\"translation_squared_m2\": %s, \"rotation_squared_rad2\": %s}\n",
+        result.relations, result.evaluated, jsonStatistics(result.translation).c_str(),
+        jsonStatistics(result.rotation).c_str(), jsonStatistics(result.translation_squared).c_str(),
+        jsonStatistics(result.rotation_squared).c_str());
+    return;
+  }
+  std::printf("%zu of %zu relations evaluated\n", result.evaluated, result.relations);
+  std::printf("translational error: %.6f +- %.6f m (max %.6f); squared %.6f +- %.6f m^2\n",
+              result.translation.mean, result.translation.std, result.translation.max,
+              result.translation_squared.mean, result.translation_squared.std);
+  const double d = kDegreesPerRadian;
+  std::printf("rotational error: %.6f +- %.6f deg (max %.6f); squared %.6f +- %.6f deg^2\n",
+              result.rotation.mean * d, result.rotation.std * d, result.rotation.max * d,
+              result.rotation_squared.mean * d * d, result.rotation_squared.std * d * d);
+}
+
+void lcd(const Arguments& arguments) {
+  const engram::io::LoopClosureGroundTruth truth =
+      engram::io::readLoopClosureGroundTruth(arguments.inputs[0]);
+  engram::storage::SqliteStorageOptions storage_options;
+  storage_options.read_only = true;
+  const engram::storage::SqliteStorage storage(arguments.inputs[1], storage_options);
+  std::size_t unmapped = 0;
+  const std::vector<engram::eval::FrameDetection> detections =
+      engram::eval::detectionsFromStatistics(storage.statistics(), &unmapped);
+  if (detections.size() > truth.frameCount()) {
+    throw engram::DataError(arguments.inputs[1] + " holds " + std::to_string(detections.size()) +
+                            " frames but the ground truth " + arguments.inputs[0] + " only " +
+                            std::to_string(truth.frameCount()));
+  }
+  const engram::eval::LoopClosureScore score = engram::eval::scoreDetections(truth, detections);
+  const engram::eval::PrecisionSweep sweep =
+      engram::eval::bestRecallAtFullPrecision(truth, detections);
+  if (arguments.json) {
+    std::printf(
+        "{\"frames\": %zu, \"loop_frames\": %zu, \"tp\": %zu, \"fp\": %zu, \"precision\": %.6f, "
+        "\"recall\": %.6f, \"recall_at_100_precision\": %.6f, \"threshold_at_100_precision\": "
+        "%.9g, \"unmapped\": %zu}\n",
+        score.frames, score.loop_frames, score.true_positives, score.false_positives,
+        score.precision, score.recall, sweep.score.recall, sweep.threshold, unmapped);
+    return;
+  }
+  std::printf("%zu frames, %zu with a loop closure in the ground truth\n", score.frames,
+              score.loop_frames);
+  std::printf("accepted: %zu true, %zu false; precision %.2f %%, recall %.2f %%\n",
+              score.true_positives, score.false_positives, 100.0 * score.precision,
+              100.0 * score.recall);
+  std::printf("recall at 100 %% precision %.2f %% (hypothesis threshold %.4f)\n",
+              100.0 * sweep.score.recall, sweep.threshold);
+  if (unmapped > 0)
+    std::printf("%zu detections name nodes that no recorded frame created\n", unmapped);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Arguments arguments = parse(argc, argv);
+  try {
+    if (arguments.command == "ate") {
+      ate(arguments);
+    } else if (arguments.command == "rpe") {
+      rpe(arguments);
+    } else if (arguments.command == "relations") {
+      relations(arguments);
+    } else if (arguments.command == "lcd") {
+      lcd(arguments);
+    } else {
+      usage("unknown command '" + arguments.command + "' (ate, rpe, relations or lcd)");
+    }
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "engram-eval: %s\n", error.what());
+    return 2;
+  }
+  return 0;
+}
