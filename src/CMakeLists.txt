@@ -68,6 +68,14 @@ target_sources(engram PRIVATE
   eval/loop_closure_evaluation.cpp
   eval/relations.cpp
   eval/trajectory_evaluation.cpp
+  # maps
+  maps/occupancy_grid_builder.cpp
+  maps/point_cloud_builder.cpp
+  # report
+  report/plot.cpp
+  report/report.cpp
+  report/report_figures.cpp
+  report/summary_format.cpp
   # facade
   rtabmap/options_io.cpp
   rtabmap/rtabmap.cpp)
@@ -110,6 +118,7 @@ add_library(engram_sim
   sim/ray_caster.cpp
   sim/camera_renderer.cpp
   sim/trajectory.cpp
+  sim/random.cpp
   sim/world.cpp)
 add_library(engram::sim ALIAS engram_sim)
 generate_export_header(engram_sim

@@ -2,9 +2,12 @@
 // odometry, ground truth) into TUM RGB-D session folders plus the loop-closure ground truth.
 //
 //   engram-sim [--sessions N] [--seed S] [--frames N] [--rate HZ] [--plan FILE] [--size WxH]
-//              [--textures DIR] [--no-laser] [--no-depth] --out DIR
+//              [--textures DIR] [--no-laser] [--no-depth] [--depth-noise M]
+//              [--laser-noise M] [--odometry-noise SCALE] --out DIR
 //
-// Defaults: the built-in plan's five sessions (about 750 m), seed 1, 1 Hz, 640x480.
+// Defaults: the built-in plan's five sessions (about 750 m), seed 1, 1 Hz, 640x480, no depth
+// noise, 1 cm laser noise, the odometry drift of sim::OdometryNoise (SCALE multiplies it; 0
+// gives perfect odometry).
 // Exit status: 0 on success, 2 on bad input.
 #include <engram/core/errors.hpp>
 #include <engram/sim/world.hpp>
@@ -12,11 +15,15 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
+#include <limits>
 #include <string>
 
 namespace {
@@ -26,7 +33,8 @@ namespace {
                "engram-sim: %s\n"
                "usage: engram-sim [--sessions N] [--seed S] [--frames N] [--rate HZ] [--plan FILE] "
                "[--size WxH]\n"
-               "                  [--no-laser] [--no-depth] --out DIR\n",
+               "                  [--textures DIR] [--no-laser] [--no-depth] [--depth-noise M]\n"
+               "                  [--laser-noise M] [--odometry-noise SCALE] --out DIR\n",
                problem.c_str());
   std::exit(2);
 }
@@ -34,8 +42,36 @@ namespace {
 double parseNumber(const std::string& flag, const char* text) {
   char* end = nullptr;
   const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0') usage(flag + " expects a number, got '" + text + "'");
+  if (end == text || *end != '\0' || !std::isfinite(value))
+    usage(flag + " expects a number, got '" + text + "'");
   return value;
+}
+
+double parseNonNegative(const std::string& flag, const char* text) {
+  const double value = parseNumber(flag, text);
+  if (value < 0.0) usage(flag + " must be >= 0, got '" + std::string(text) + "'");
+  return value;
+}
+
+// A whole number in [minimum, maximum]; "2.5", "-1" or "1e30" are refused, not truncated.
+unsigned long long parseCount(const std::string& flag, const char* text, unsigned long long minimum,
+                              unsigned long long maximum) {
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long value = std::strtoull(text, &end, 10);
+  if (end == text || *end != '\0' || text[0] == '-' || errno == ERANGE || value < minimum ||
+      value > maximum) {
+    usage(flag + " expects a whole number in [" + std::to_string(minimum) + ", " +
+          std::to_string(maximum) + "], got '" + text + "'");
+  }
+  return value;
+}
+
+bool isImageFile(const std::filesystem::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return extension == ".png" || extension == ".jpg" || extension == ".jpeg" || extension == ".bmp";
 }
 
 }  // namespace
@@ -52,11 +88,11 @@ int main(int argc, char** argv) {
       return argv[++i];
     };
     if (flag == "--sessions") {
-      options.sessions = static_cast<int>(parseNumber(flag, value()));
+      options.sessions = static_cast<int>(parseCount(flag, value(), 1, 1000));
     } else if (flag == "--seed") {
-      options.seed = static_cast<std::uint64_t>(parseNumber(flag, value()));
+      options.seed = parseCount(flag, value(), 0, std::numeric_limits<std::uint64_t>::max());
     } else if (flag == "--frames") {
-      options.max_frames = static_cast<long>(parseNumber(flag, value()));
+      options.max_frames = static_cast<long>(parseCount(flag, value(), 1, 100000000));
     } else if (flag == "--rate") {
       options.motion.rate_hz = parseNumber(flag, value());
       if (!(options.motion.rate_hz > 0.0)) usage("--rate must be > 0");
@@ -76,6 +112,15 @@ int main(int argc, char** argv) {
       options.render_laser = false;
     } else if (flag == "--no-depth") {
       options.render_depth = false;
+    } else if (flag == "--depth-noise") {
+      options.depth.noise = parseNonNegative(flag, value());
+    } else if (flag == "--laser-noise") {
+      options.laser.range_noise = parseNonNegative(flag, value());
+    } else if (flag == "--odometry-noise") {
+      const double scale = parseNonNegative(flag, value());
+      const engram::sim::OdometryNoise defaults;
+      options.odometry = {defaults.translation * scale, defaults.lateral * scale,
+                          defaults.rotation * scale, defaults.rotation_per_metre * scale};
     } else if (flag == "--out") {
       out = value();
     } else {
@@ -93,11 +138,7 @@ int main(int argc, char** argv) {
     if (!textures.empty()) {
       std::vector<std::filesystem::path> files;
       for (const auto& entry : std::filesystem::directory_iterator(textures)) {
-        const std::string extension = entry.path().extension().string();
-        if (extension == ".png" || extension == ".jpg" || extension == ".jpeg" ||
-            extension == ".bmp") {
-          files.push_back(entry.path());
-        }
+        if (entry.is_regular_file() && isImageFile(entry.path())) files.push_back(entry.path());
       }
       std::sort(files.begin(), files.end());
       for (const auto& file : files) {
@@ -109,6 +150,13 @@ int main(int argc, char** argv) {
         usage("--textures " + textures + " holds no .png, .jpg or .bmp image");
     }
     const auto start = std::chrono::steady_clock::now();
+    const double camera_height = options.camera.T_robot_camera.translation().z();
+    if (!(plan.height > camera_height)) {
+      throw engram::DataError((plan_file.empty() ? std::string("the built-in plan") : plan_file) +
+                              ": ceiling height " + std::to_string(plan.height) +
+                              " m is not above the camera (" + std::to_string(camera_height) +
+                              " m)");
+    }
     const engram::sim::WorldSummary summary = engram::sim::writeWorld(plan, options, out);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -195,7 +195,7 @@ static cv::Vec3b photoColour(const cv::Mat& photo, double u, double z, double he
 
 RgbdImages renderRgbd(const WallRayCaster& caster, const Transform& T_world_robot,
                       const CameraModel& camera, const DepthModel& depth_model,
-                      std::uint64_t texture_seed, std::mt19937* random,
+                      std::uint64_t texture_seed, Random* random,
                       const std::vector<cv::Mat>* photos) {
   const bool use_photos = photos != nullptr && !photos->empty();
   const FloorPlan& plan = caster.plan();
@@ -205,8 +205,9 @@ RgbdImages renderRgbd(const WallRayCaster& caster, const Transform& T_world_robo
   const int width = camera.image_size.width;
   const int height = camera.image_size.height;
   RgbdImages images{cv::Mat(height, width, CV_8UC3), cv::Mat(height, width, CV_16UC1)};
-  std::normal_distribution<double> unit_noise(0.0, 1.0);
-  const double far = depth_model.max_depth * 4.0;  // beyond any useful colour
+  // Walls are cast across the whole plan (planar metres): a corridor's far end is seen, even
+  // beyond the depth range.
+  const double far = plan.bounds().diagonal().norm() + 1.0;
 
   // A level camera (its y axis vertical) sees one horizontal direction per image column: cast
   // the walls once per column. Otherwise, once per pixel.
@@ -221,8 +222,7 @@ RgbdImages renderRgbd(const WallRayCaster& caster, const Transform& T_world_robo
       double s = std::numeric_limits<double>::infinity();  // along d: s is the optical depth
       cv::Vec3b colour(0, 0, 0);
       if (horizontal > 1e-12) {
-        if (!level || v == 0)
-          column_hit = caster.cast(o.head<2>(), d.head<2>() / horizontal, far * horizontal);
+        if (!level || v == 0) column_hit = caster.cast(o.head<2>(), d.head<2>() / horizontal, far);
         if (column_hit) {
           const double s_wall = column_hit->distance / horizontal;
           const double z = o.z() + s_wall * d.z();
@@ -260,7 +260,7 @@ RgbdImages renderRgbd(const WallRayCaster& caster, const Transform& T_world_robo
       images.rgb.at<cv::Vec3b>(v, u) = colour;
       double measured = s;
       if (depth_model.noise > 0.0 && random != nullptr && std::isfinite(s)) {
-        measured += depth_model.noise * s * s * unit_noise(*random);
+        measured += depth_model.noise * s * s * random->gaussian();
       }
       const bool valid = std::isfinite(measured) && measured >= depth_model.min_depth &&
                          measured <= depth_model.max_depth;

@@ -83,6 +83,10 @@ class Parser {
       for (std::size_t k = 1; k + 1 < statement.words.size(); k += 2) {
         path.emplace_back(number(statement, k, "waypoint x"),
                           number(statement, k + 1, "waypoint y"));
+        if (path.size() >= 2 && (path.back() - path[path.size() - 2]).norm() < 1e-9) {
+          fail(statement, "waypoints " + std::to_string(path.size() - 1) + " and " +
+                              std::to_string(path.size()) + " coincide (a leg needs a direction)");
+        }
       }
       plan_.sessions.push_back(std::move(path));
     } else {

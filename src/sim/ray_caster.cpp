@@ -11,7 +11,9 @@ double cross(const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
   return p.x() * q.y() - p.y() * q.x();
 }
 
-// Ray o + t d against segment a + s (b - a): t >= 0 and s in [0, 1], else std::nullopt.
+// Ray o + t d against segment a + s (b - a): t >= 0 and s in [0, 1], else std::nullopt. The
+// ends of s take a tolerance so that a ray through a corner where two walls meet hits one of
+// them rather than slipping between two rounded intersections.
 std::optional<std::pair<double, double>> intersect(const Eigen::Vector2d& o,
                                                    const Eigen::Vector2d& d,
                                                    const Eigen::Vector2d& a,
@@ -22,8 +24,9 @@ std::optional<std::pair<double, double>> intersect(const Eigen::Vector2d& o,
   const Eigen::Vector2d ao = a - o;
   const double t = cross(ao, e) / denominator;
   const double s = cross(ao, d) / denominator;
-  if (t < 0.0 || s < 0.0 || s > 1.0) return std::nullopt;
-  return std::make_pair(t, s);
+  constexpr double kEndTolerance = 1e-9;
+  if (t < 0.0 || s < -kEndTolerance || s > 1.0 + kEndTolerance) return std::nullopt;
+  return std::make_pair(t, std::clamp(s, 0.0, 1.0));
 }
 
 }  // namespace
@@ -116,7 +119,7 @@ std::optional<WallHit> WallRayCaster::cast(const Eigen::Vector2d& origin,
 }
 
 LaserScan renderLaser(const WallRayCaster& caster, const Transform& T_world_robot,
-                      const LaserModel& model, std::mt19937* random) {
+                      const LaserModel& model, Random* random) {
   const Transform T_world_laser = T_world_robot * model.T_robot_laser;
   const Eigen::Vector2d origin = T_world_laser.translation().head<2>();
   const double heading = yawOf(T_world_laser);
@@ -127,7 +130,6 @@ LaserScan renderLaser(const WallRayCaster& caster, const Transform& T_world_robo
   scan.range_max = static_cast<float>(model.range_max);
   scan.T_robot_laser = model.T_robot_laser;
   scan.ranges.resize(static_cast<std::size_t>(model.beams), 0.0F);
-  std::normal_distribution<double> noise(0.0, model.range_noise);
   for (int k = 0; k < model.beams; ++k) {
     const double angle = heading - model.field_of_view / 2.0 +
                          k * (model.field_of_view / std::max(1, model.beams - 1));
@@ -135,7 +137,8 @@ LaserScan renderLaser(const WallRayCaster& caster, const Transform& T_world_robo
     const std::optional<WallHit> hit = caster.cast(origin, direction, model.range_max);
     if (!hit) continue;  // no return: 0, below range_min
     double range = hit->distance;
-    if (model.range_noise > 0.0 && random != nullptr) range += noise(*random);
+    if (model.range_noise > 0.0 && random != nullptr)
+      range += model.range_noise * random->gaussian();
     if (range < model.range_min || range > model.range_max) continue;
     scan.ranges[static_cast<std::size_t>(k)] = static_cast<float>(range);
   }

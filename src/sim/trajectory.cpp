@@ -112,28 +112,33 @@ std::vector<PoseSample> samplePath(const std::vector<Eigen::Vector2d>& waypoints
   };
   std::vector<PoseSample> samples;
   const double period = 1.0 / options.rate_hz;
-  const auto frames = static_cast<long>(std::floor(total / period + 1e-9));
+  // A constant rate to the end: the robot waits at the last waypoint for the last frame.
+  const auto frames = static_cast<long>(std::ceil(total / period - 1e-9));
   for (long k = 0; k <= frames; ++k)
-    samples.push_back({start_stamp + k * period, poseAt(k * period)});
-  if (total - frames * period > 1e-9) samples.push_back({start_stamp + total, poseAt(total)});
+    samples.push_back({start_stamp + k * period, poseAt(std::min(k * period, total))});
   return samples;
 }
 
 std::vector<Transform> integrateOdometry(const std::vector<PoseSample>& truth,
-                                         const OdometryNoise& noise, std::mt19937& random) {
+                                         const OdometryNoise& noise, Random& random) {
   std::vector<Transform> odometry;
   odometry.reserve(truth.size());
-  std::normal_distribution<double> gaussian(0.0, 1.0);
   Transform pose = Transform::Identity();
   for (std::size_t k = 0; k < truth.size(); ++k) {
     if (k > 0) {
       const Eigen::Vector3d delta =
           toPlanarVector(truth[k - 1].T_world_robot.inverse() * truth[k].T_world_robot);
-      const double distance = std::abs(delta.x());
-      const double dx = delta.x() * (1.0 + noise.translation * gaussian(random));
-      const double dy = delta.y() + noise.lateral * distance * gaussian(random);
-      const double dtheta = delta.z() + noise.rotation * std::abs(delta.z()) * gaussian(random) +
-                            noise.rotation_per_metre * distance * gaussian(random);
+      const double root_distance = std::sqrt(std::abs(delta.x()));
+      const double root_angle = std::sqrt(std::abs(delta.z()));
+      // Named draws: the order of evaluation of one expression's operands is unspecified.
+      const double n1 = random.gaussian();
+      const double n2 = random.gaussian();
+      const double n3 = random.gaussian();
+      const double n4 = random.gaussian();
+      const double dx = delta.x() + noise.translation * root_distance * n1;
+      const double dy = delta.y() + noise.lateral * root_distance * n2;
+      const double dtheta = delta.z() + noise.rotation * root_angle * n3 +
+                            noise.rotation_per_metre * root_distance * n4;
       pose = pose * makePlanarTransform(dx, dy, dtheta);
     }
     odometry.push_back(pose);

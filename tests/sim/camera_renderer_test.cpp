@@ -46,8 +46,8 @@ TEST(RenderRgbd, DepthAgreesWithThePlanGeometry) {
       const double to_surface =
           std::min({std::abs(p.x() - 10.0), std::abs(p.y()), std::abs(p.y() - 6.0), std::abs(p.z()),
                     std::abs(p.z() - 2.5)});
-      EXPECT_LT(to_surface, 0.0011 * std::max(1.0, p.norm()))
-          << u << " " << v << ": " << p.transpose();
+      // Rounding the depth to 1 mm moves the point by at most 0.5 mm times |ray| / z <= 1.25.
+      EXPECT_LT(to_surface, 0.0007) << u << " " << v << ": " << p.transpose();
       ++checked;
     }
   }

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <sstream>
 
 #include "engram/core/errors.hpp"
@@ -49,6 +51,7 @@ TEST(FloorPlan, BadStatementsAreRefusedWithTheirLine) {
       {"wall 0 0 4 0 window 1 1\n", "expected 'door OFFSET WIDTH'"},
       {"wall 0 0 4 0\nheight -1\n", "ceiling height must be > 0"},
       {"wall 0 0 4 0\nsession 1 1\n", "at least two waypoints"},
+      {"wall 0 0 4 0\nsession 1 2 1 2 9 2\n", "waypoints 1 and 2 coincide"},
   };
   for (const auto& [text, message] : cases) {
     try {
@@ -57,7 +60,9 @@ TEST(FloorPlan, BadStatementsAreRefusedWithTheirLine) {
     } catch (const ParseError& error) {
       EXPECT_NE(std::string(error.what()).find(message), std::string::npos) << error.what();
       EXPECT_NE(std::string(error.what()).find("test.plan"), std::string::npos) << error.what();
-      EXPECT_GE(error.line(), 2u) << error.what();
+      // The bad statement is the last line of `text`, after the comment line.
+      const auto line = static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) + 1;
+      EXPECT_EQ(error.line(), line) << error.what();
     }
   }
   EXPECT_THROW(parse("# nothing\n"), ParseError);

@@ -44,6 +44,28 @@ TEST(WallRayCaster, GivesExactDistancesAndTextureCoordinates) {
   EXPECT_FALSE(caster.cast(Eigen::Vector2d(4.0, 2.5), Eigen::Vector2d(1, 0), 9.5));
 }
 
+TEST(WallRayCaster, RaysAimedAtCornersNeverSlipBetweenTheWalls) {
+  // A closed room: every ray from inside must hit a wall, also when it is aimed exactly at a
+  // corner, where two segments end and rounding could put the crossing just off both.
+  std::istringstream input("wall 0 0 10 0\nwall 10 0 10 6\nwall 10 6 0 6\nwall 0 6 0 0\n");
+  const WallRayCaster caster(parseFloorPlan(input, "closed room"));
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> x(0.1, 9.9), y(0.1, 5.9);
+  const Eigen::Vector2d corners[] = {{0, 0}, {10, 0}, {10, 6}, {0, 6}};
+  int escaped = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const Eigen::Vector2d origin(x(random), y(random));
+    const Eigen::Vector2d corner = corners[k % 4];
+    const auto hit = caster.cast(origin, (corner - origin).normalized(), 100.0);
+    if (!hit) {
+      ++escaped;
+      continue;
+    }
+    EXPECT_NEAR(hit->distance, (corner - origin).norm(), 1e-9);
+  }
+  EXPECT_EQ(escaped, 0);
+}
+
 TEST(WallRayCaster, AgreesWithABruteForceSearchOnTheBuiltInPlan) {
   const FloorPlan plan = defaultFloorPlan();
   const WallRayCaster caster(plan);
@@ -103,7 +125,7 @@ TEST(RenderLaser, RangeNoiseHasTheConfiguredDeviation) {
   const WallRayCaster caster(room());
   LaserModel model;
   model.range_noise = 0.01;
-  std::mt19937 random(5);
+  Random random(5);
   const Transform pose = makePlanarTransform(4.0, 3.0, 0.0);
   const LaserScan exact = renderLaser(caster, pose, LaserModel{}, nullptr);
   double sum = 0.0, squares = 0.0;

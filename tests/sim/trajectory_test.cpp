@@ -38,7 +38,8 @@ TEST(SamplePath, DrivesTheLegsAtWalkingSpeedAndRoundsTheCorners) {
   const double r = options.turn_radius;
   const double arc_time = (M_PI / 2.0) / options.turn_rate;
   const double duration = (23.0 - 4.0 * r) / options.speed + 2.0 * arc_time;
-  EXPECT_NEAR(samples.back().stamp - samples.front().stamp, duration, 1e-9);
+  // One frame per second to the end: the last is the first at or after the arrival.
+  EXPECT_NEAR(samples.back().stamp - samples.front().stamp, std::ceil(duration), 1e-9);
   const double corner_cut = r * (std::sqrt(2.0) - 1.0);  // arc midpoint to the corner
   for (std::size_t k = 1; k < samples.size(); ++k) {
     const Eigen::Vector2d p = samples[k].T_world_robot.translation().head<2>();
@@ -48,7 +49,7 @@ TEST(SamplePath, DrivesTheLegsAtWalkingSpeedAndRoundsTheCorners) {
         normalizeAngle(yawOf(samples[k].T_world_robot) - yawOf(samples[k - 1].T_world_robot)));
     EXPECT_LE(yaw_step, options.turn_rate + 1e-9) << k;
     EXPECT_LE(distanceToPath(p, waypoints), corner_cut + 1e-9) << k;
-    EXPECT_LE(samples[k].stamp - samples[k - 1].stamp, 1.0 + 1e-9);
+    EXPECT_NEAR(samples[k].stamp - samples[k - 1].stamp, 1.0, 1e-9) << "a constant rate";
   }
 }
 
@@ -72,18 +73,30 @@ TEST(SamplePath, MotionIsSmoothAndAlongTheHeading) {
 TEST(SamplePath, TurnsOnTheSpotForAUTurnOrWithoutRadius) {
   MotionOptions options;
   const std::vector<PoseSample> back = samplePath({{0, 0}, {5, 0}, {1, 0}}, options);
-  EXPECT_NEAR(back.back().stamp, 9.0 / options.speed + M_PI / options.turn_rate, 1e-9);
+  EXPECT_NEAR(back.back().stamp, std::ceil(9.0 / options.speed + M_PI / options.turn_rate), 1e-9);
+  EXPECT_TRUE(back.back().T_world_robot.translation().isApprox(Eigen::Vector3d(1, 0, 0), 1e-12));
+  EXPECT_GT((back[back.size() - 2].T_world_robot.translation() - Eigen::Vector3d(1, 0, 0)).norm(),
+            0.0)
+      << "the last frame comes after the arrival, the one before it on the way";
   for (const PoseSample& sample : back)
     EXPECT_NEAR(sample.T_world_robot.translation().y(), 0.0, 1e-12) << sample.stamp;
   options.turn_radius = 0.0;
   const std::vector<PoseSample> square = samplePath({{0, 0}, {4, 0}, {4, 4}}, options);
-  EXPECT_NEAR(square.back().stamp, 8.0 / options.speed + (M_PI / 2.0) / options.turn_rate, 1e-9);
+  // 10 s driving plus 1.96 s turning on the spot: the robot waits for the frame at 12 s.
+  EXPECT_NEAR(square.back().stamp,
+              std::ceil(8.0 / options.speed + (M_PI / 2.0) / options.turn_rate), 1e-9);
+  const Transform before_last = square[square.size() - 2].T_world_robot;
+  EXPECT_NEAR(before_last.translation().y(),
+              options.speed * (square.back().stamp - 1.0 -
+                               (4.0 / options.speed + (M_PI / 2.0) / options.turn_rate)),
+              1e-9)
+      << "driving up the second leg at 0.8 m/s";
   EXPECT_THROW(samplePath({{0, 0}, {0, 0}, {1, 0}}, options), std::exception);
 }
 
 TEST(IntegrateOdometry, WithoutNoiseIsTheTruthSeenFromTheSessionStart) {
   const std::vector<PoseSample> truth = samplePath({{3, 4}, {10, 4}, {10, 9}}, MotionOptions{});
-  std::mt19937 random(1);
+  Random random(1);
   const std::vector<Transform> odometry =
       integrateOdometry(truth, OdometryNoise{0, 0, 0, 0}, random);
   ASSERT_EQ(odometry.size(), truth.size());
@@ -94,31 +107,72 @@ TEST(IntegrateOdometry, WithoutNoiseIsTheTruthSeenFromTheSessionStart) {
   }
 }
 
-TEST(IntegrateOdometry, DriftHasTheConfiguredStatistics) {
-  // A long straight drive: the measured increments' relative length errors and lateral slips
-  // have the configured deviations.
+// The deviation of `values` about 0 (the noise has zero mean).
+double deviation(const std::vector<double>& values) {
+  double squares = 0.0;
+  for (const double v : values) squares += v * v;
+  return std::sqrt(squares / static_cast<double>(values.size()));
+}
+
+TEST(IntegrateOdometry, EachIncrementHasTheConfiguredNoise) {
+  // Straight 0.8 m steps: length, slip and heading errors per sqrt(metre) have deviations a,
+  // b and d; turning on the spot by 0.5 rad per frame: the angle error per sqrt(radian), c.
   const std::vector<PoseSample> truth = samplePath({{0, 0}, {4000, 0}}, MotionOptions{});
-  OdometryNoise noise;
-  std::mt19937 random(7);
+  const OdometryNoise noise;
+  Random random(7);
   const std::vector<Transform> odometry = integrateOdometry(truth, noise, random);
-  double sum_a = 0, sum_a2 = 0, sum_b2 = 0;
-  int n = 0;
+  std::vector<double> a, b, d;
   for (std::size_t k = 1; k < truth.size(); ++k) {
     const Eigen::Vector3d t =
         toPlanarVector(truth[k - 1].T_world_robot.inverse() * truth[k].T_world_robot);
     const Eigen::Vector3d m = toPlanarVector(odometry[k - 1].inverse() * odometry[k]);
     if (t.x() < 0.5) continue;
-    const double a = m.x() / t.x() - 1.0;
-    sum_a += a;
-    sum_a2 += a * a;
-    sum_b2 += (m.y() / t.x()) * (m.y() / t.x());
-    ++n;
+    a.push_back((m.x() - t.x()) / std::sqrt(t.x()));
+    b.push_back((m.y() - t.y()) / std::sqrt(t.x()));
+    d.push_back(normalizeAngle(m.z() - t.z()) / std::sqrt(t.x()));
   }
-  ASSERT_GT(n, 4000);
-  const double mean_a = sum_a / n;
-  EXPECT_NEAR(mean_a, 0.0, 0.002);
-  EXPECT_NEAR(std::sqrt(sum_a2 / n - mean_a * mean_a), noise.translation, 0.002);
-  EXPECT_NEAR(std::sqrt(sum_b2 / n), noise.lateral, 0.001);
+  ASSERT_GT(a.size(), 4000u);
+  // 5000 samples: the sample deviation is within 3 % of the true one at 3 sigma.
+  EXPECT_NEAR(deviation(a), noise.translation, 0.03 * noise.translation);
+  EXPECT_NEAR(deviation(b), noise.lateral, 0.03 * noise.lateral);
+  EXPECT_NEAR(deviation(d), noise.rotation_per_metre, 0.03 * noise.rotation_per_metre);
+
+  std::vector<PoseSample> spin;
+  for (int k = 0; k < 5000; ++k)
+    spin.push_back({static_cast<double>(k), makePlanarTransform(1.0, 2.0, 0.5 * k)});
+  const std::vector<Transform> spun = integrateOdometry(spin, noise, random);
+  std::vector<double> c;
+  for (std::size_t k = 1; k < spin.size(); ++k) {
+    const Eigen::Vector3d m = toPlanarVector(spun[k - 1].inverse() * spun[k]);
+    EXPECT_NEAR(m.head<2>().norm(), 0.0, 1e-12) << "no motion, no translation noise";
+    c.push_back(normalizeAngle(m.z() - 0.5) / std::sqrt(0.5));
+  }
+  EXPECT_NEAR(deviation(c), noise.rotation, 0.03 * noise.rotation);
+}
+
+TEST(IntegrateOdometry, DriftAfterADistanceDoesNotDependOnTheFrameRate) {
+  // 100 m straight, 400 runs at 1 Hz and at 10 Hz: the final length and heading errors have
+  // the deviations a sqrt(100 m) and d sqrt(100 m) at both rates.
+  const OdometryNoise noise;
+  for (const double rate : {1.0, 10.0}) {
+    MotionOptions options;
+    options.rate_hz = rate;
+    const std::vector<PoseSample> truth = samplePath({{0, 0}, {100, 0}}, options);
+    std::vector<double> length, heading;
+    for (std::uint64_t run = 0; run < 400; ++run) {
+      Random random(99, run);
+      const Transform end = integrateOdometry(truth, noise, random).back();
+      // Along the drifting heading the length error is the distance's, to first order.
+      length.push_back(end.translation().head<2>().norm() - 100.0);
+      heading.push_back(yawOf(end));
+    }
+    // 400 runs: within 15 % at about 3 sigma.
+    EXPECT_NEAR(deviation(length), noise.translation * 10.0, 0.15 * noise.translation * 10.0)
+        << rate << " Hz";
+    EXPECT_NEAR(deviation(heading), noise.rotation_per_metre * 10.0,
+                0.15 * noise.rotation_per_metre * 10.0)
+        << rate << " Hz";
+  }
 }
 
 }  // namespace

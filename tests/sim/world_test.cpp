@@ -59,6 +59,17 @@ TEST(WriteWorld, TheSameSeedGivesTheSameBytes) {
   writeWorld(corridor(), other, third.path().string());
   EXPECT_NE(contents(first.path() / "session_1" / "odometry.txt"),
             contents(third.path() / "session_1" / "odometry.txt"));
+  // Each sensor and session draws from its own stream: no laser, the same odometry.
+  WorldOptions no_laser = smallOptions();
+  no_laser.render_laser = false;
+  testing::TemporaryDirectory fourth;
+  writeWorld(corridor(), no_laser, fourth.path().string());
+  for (const char* session : {"session_1", "session_2"}) {
+    EXPECT_EQ(contents(first.path() / session / "odometry.txt"),
+              contents(fourth.path() / session / "odometry.txt"))
+        << session;
+    EXPECT_FALSE(std::filesystem::exists(fourth.path() / session / "laser.txt"));
+  }
 }
 
 TEST(WriteWorld, SessionsAreReadableTumRgbdFoldersAndTheLoopMatrixHasTheRevisits) {
@@ -77,6 +88,9 @@ TEST(WriteWorld, SessionsAreReadableTumRgbdFoldersAndTheLoopMatrixHasTheRevisits
     EXPECT_TRUE(first.odometry->T_odom_robot.isApprox(Transform::Identity()))
         << "odometry reset per session";
     ASSERT_TRUE(first.ground_truth);
+    EXPECT_TRUE(isApprox(*first.ground_truth, makePlanarTransform(1.0, s == 0 ? 2.0 : 2.2, 0.0),
+                         1e-9, 1e-9))
+        << "the reader gives back the robot's true pose";
     EXPECT_EQ(first.scan.ranges.size(), 683u);
     total += static_cast<long>(dataset.size());
   }
@@ -91,6 +105,8 @@ TEST(WriteWorld, SessionsAreReadableTumRgbdFoldersAndTheLoopMatrixHasTheRevisits
     EXPECT_LT(matches.front(), first_count) << "matches the first session";
   }
   EXPECT_EQ(summary.frames_with_loop_closure, static_cast<long>(truth.frameCount() - first_count));
+  EXPECT_EQ(static_cast<long>(truth.framesWithLoopClosure()), summary.frames_with_loop_closure)
+      << "rows below the diagonal only, as in lcd/";
 }
 
 // The built-in sessions were laid out to revisit each other's corridors in the same direction:
@@ -107,24 +123,30 @@ TEST(LoopClosureMatrix, JoinsTheFiveBuiltInSessions) {
       session_of.push_back(s);
     }
   }
-  const cv::Mat matrix = loopClosureMatrix(frames, options);
+  const cv::Mat matrix = loopClosureMatrix(frames, session_of, options);
   ASSERT_EQ(matrix.rows, static_cast<int>(frames.size()));
   std::vector<int> group = {0, 1, 2, 3, 4};
   const std::function<int(int)> find = [&](int s) {
     return group[static_cast<std::size_t>(s)] == s ? s : find(group[static_cast<std::size_t>(s)]);
   };
   int inter_session = 0;
+  std::vector<int> revisits(5, 0);  // pairs of a session's frames with an earlier session's
   for (int i = 0; i < matrix.rows; ++i) {
-    for (int j = 0; j < i; ++j) {
+    for (int j = 0; j < matrix.cols; ++j) {
       if (matrix.at<std::uint8_t>(i, j) == 0) continue;
+      ASSERT_LT(j, i) << "the lcd format: entries below the diagonal only";
       const int a = session_of[static_cast<std::size_t>(i)];
       const int b = session_of[static_cast<std::size_t>(j)];
       if (a != b) {
+        ASSERT_GT(a, b);
         ++inter_session;
+        ++revisits[static_cast<std::size_t>(a)];
         group[static_cast<std::size_t>(find(a))] = find(b);
       }
     }
   }
+  for (int s = 1; s < 5; ++s)
+    EXPECT_GT(revisits[static_cast<std::size_t>(s)], 0) << "session " << s + 1 << " revisits";
   std::printf("%d frames, %d inter-session loop-closure pairs\n", matrix.rows, inter_session);
   for (int s = 1; s < 5; ++s)
     EXPECT_EQ(find(s), find(0)) << "session " << s + 1 << " is not joined";

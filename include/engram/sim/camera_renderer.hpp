@@ -3,7 +3,6 @@
 #pragma once
 
 #include <cstdint>
-#include <random>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -11,6 +10,7 @@
 #include "engram/core/sensor_data.hpp"
 #include "engram/core/transform.hpp"
 #include "engram/sim/export.hpp"
+#include "engram/sim/random.hpp"
 #include "engram/sim/ray_caster.hpp"
 
 namespace engram::sim {
@@ -39,7 +39,7 @@ struct ENGRAM_SIM_EXPORT RgbdImages {
 /// may be null).
 ENGRAM_SIM_EXPORT RgbdImages renderRgbd(const WallRayCaster& caster, const Transform& T_world_robot,
                                         const CameraModel& camera, const DepthModel& depth,
-                                        std::uint64_t texture_seed, std::mt19937* random,
+                                        std::uint64_t texture_seed, Random* random,
                                         const std::vector<cv::Mat>* photos = nullptr);
 
 }  // namespace engram::sim

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <optional>
-#include <random>
 #include <vector>
 
 #include <Eigen/Core>
@@ -13,6 +12,7 @@
 #include "engram/core/transform.hpp"
 #include "engram/sim/export.hpp"
 #include "engram/sim/floor_plan.hpp"
+#include "engram/sim/random.hpp"
 
 namespace engram::sim {
 
@@ -59,6 +59,6 @@ struct ENGRAM_SIM_EXPORT LaserModel {
 /// The scan the laser at T_world_robot sees: `ranges` from angle -fov/2 counter-clockwise,
 /// exact when range_noise is 0 (then `random` may be null).
 ENGRAM_SIM_EXPORT LaserScan renderLaser(const WallRayCaster& caster, const Transform& T_world_robot,
-                                        const LaserModel& model, std::mt19937* random);
+                                        const LaserModel& model, Random* random);
 
 }  // namespace engram::sim

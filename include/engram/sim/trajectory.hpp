@@ -1,13 +1,13 @@
 // Robot motion along a session's waypoints and its drifting wheel odometry.
 #pragma once
 
-#include <random>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "engram/core/transform.hpp"
 #include "engram/sim/export.hpp"
+#include "engram/sim/random.hpp"
 
 namespace engram::sim {
 
@@ -28,27 +28,31 @@ struct ENGRAM_SIM_EXPORT PoseSample {
 /// tangent to both legs, of radius `turn_radius` up to a quarter turn and tighter beyond (the
 /// arc starts at most `turn_radius` and half a leg before the corner; a U-turn is made on the
 /// spot). On arcs the speed drops so that the yaw rate stays <= `turn_rate`. The heading is
-/// continuous and always the direction of motion. Stamps start at `start_stamp`; the last pose
-/// is the last waypoint. Preconditions (checked): at least two waypoints, no two consecutive
-/// ones equal, positive speed, turn rate and rate, turn_radius >= 0.
+/// continuous and always the direction of motion. Stamps start at `start_stamp`, one every
+/// 1 / rate_hz; the last frame is the first at or after the arrival, at the last waypoint.
+/// Preconditions (checked): at least two waypoints, no two consecutive ones equal, positive speed,
+/// turn rate and rate, turn_radius >= 0.
 ENGRAM_SIM_EXPORT std::vector<PoseSample> samplePath(const std::vector<Eigen::Vector2d>& waypoints,
                                                      const MotionOptions& options,
                                                      double start_stamp = 0.0);
 
 /// Wheel odometry drift: each increment between frames, (dx, dy, dtheta) in the robot frame,
-/// is measured as (dx (1 + a), dy + b |dx|, dtheta + c |dtheta| + d |dx|), with a, b, c, d
-/// independent zero-mean Gaussians of these standard deviations.
+/// is measured as (dx + a sqrt|dx| n1, dy + b sqrt|dx| n2, dtheta + c sqrt|dtheta| n3 +
+/// d sqrt|dx| n4) with independent standard normals n: random walks whose variance grows with
+/// the distance driven and the angle turned, so the drift does not depend on the frame rate.
+/// After D metres straight the length error has deviation a sqrt(D), the heading error
+/// d sqrt(D); after turning A radians, c sqrt(A).
 struct ENGRAM_SIM_EXPORT OdometryNoise {
-  double translation = 0.02;          ///< a: relative error of the distance travelled
-  double lateral = 0.01;              ///< b: sideways slip per metre
-  double rotation = 0.02;             ///< c: relative error of the angle turned
-  double rotation_per_metre = 0.005;  ///< d: heading drift per metre, rad/m
+  double translation = 0.02;          ///< a: m per sqrt(m), length error (2 cm after 1 m)
+  double lateral = 0.01;              ///< b: m per sqrt(m), sideways slip (1 cm after 1 m)
+  double rotation = 0.02;             ///< c: rad per sqrt(rad), error of the angle turned
+  double rotation_per_metre = 0.005;  ///< d: rad per sqrt(m), heading drift (5 mrad after 1 m)
 };
 
 /// The odometry poses of one session: the identity at its first frame (odometry is reset at
 /// each session start), then the noisy increments of `truth` composed.
 ENGRAM_SIM_EXPORT std::vector<Transform> integrateOdometry(const std::vector<PoseSample>& truth,
                                                            const OdometryNoise& noise,
-                                                           std::mt19937& random);
+                                                           Random& random);
 
 }  // namespace engram::sim

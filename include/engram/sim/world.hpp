@@ -36,7 +36,8 @@ struct ENGRAM_SIM_EXPORT WorldOptions {
   bool render_laser = true;
   /// Frames i, j close a loop when their true positions are within `loop_distance` metres and
   /// their headings within `loop_heading` radians (then the camera views overlap), and they
-  /// are not from the same stretch of one session (at least `loop_min_gap_s` seconds apart).
+  /// are not from the same stretch of one session (frames of one session must be at least
+  /// `loop_min_gap_s` seconds apart).
   double loop_distance = 1.0;
   double loop_heading = 0.35;
   double loop_min_gap_s = 30.0;
@@ -48,19 +49,24 @@ struct ENGRAM_SIM_EXPORT WorldSummary {
   long frames_with_loop_closure = 0;
 };
 
-/// The ground-truth loop-closure matrix (CV_8UC1, 255 = loop closure, symmetric) of frames with
-/// these stamps and true poses, by the criteria of `options` (loop_distance, loop_heading,
-/// loop_min_gap_s).
+/// The ground-truth loop-closure matrix of frames with these true poses and stamps, from these
+/// sessions (parallel to `frames`), by the criteria of `options` (loop_distance, loop_heading,
+/// and loop_min_gap_s within a session). CV_8UC1 in the format of lcd/: entry (i, j) = 255,
+/// below the diagonal only, when frame i (the later) closes a loop with frame j.
 ENGRAM_SIM_EXPORT cv::Mat loopClosureMatrix(const std::vector<PoseSample>& frames,
+                                            const std::vector<int>& sessions,
                                             const WorldOptions& options);
 
 /// The camera with its intrinsics scaled to `size` (the default's 640x480 field of view).
 ENGRAM_SIM_EXPORT CameraModel cameraOfSize(const CameraModel& camera, cv::Size size);
 
-/// Writes `out`/session_1 ... session_N (rgb/, depth/, rgb.txt, depth.txt, groundtruth.txt,
-/// odometry.txt, laser.txt, calibration.txt) and `out`/loop_closures.png (frames numbered
-/// over the sessions in order). `out` is created; files in it are overwritten. Throws IoError
-/// naming a file that cannot be written.
+/// Writes `out`/session_1 ... session_N (rgb/, depth/, rgb.txt, depth.txt, groundtruth.txt:
+/// the colour camera's optical-frame pose as TUM's, odometry.txt: T_odom_robot, laser.txt,
+/// calibration.txt) and `out`/loop_closures.png (frames numbered over the sessions in order).
+/// Session 1 starts at stamp 1000 s, each next one at the next whole thousand seconds after the
+/// previous one ends. The noise of each session and sensor comes from its own stream of
+/// `options.seed`. `out` is created; files in it are overwritten. Throws IoError naming a
+/// file that cannot be written, DataError when the ceiling is not above the camera.
 ENGRAM_SIM_EXPORT WorldSummary writeWorld(const FloorPlan& plan, const WorldOptions& options,
                                           const std::string& out);
 

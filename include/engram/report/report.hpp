@@ -1,0 +1,95 @@
+// Reports drawn from a database alone: the paper's figures (processing time against the time
+// limit, the graph from above, y over time), map products (occupancy grid, point cloud) and a
+// summary in Markdown and JSON.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engram/core/ids.hpp"
+#include "engram/export.hpp"
+#include "engram/graph/optimizer.hpp"
+#include "engram/maps/occupancy_grid_builder.hpp"
+#include "engram/maps/point_cloud_builder.hpp"
+
+namespace engram::storage {
+class Storage;
+}
+
+namespace engram::report {
+
+struct ENGRAM_EXPORT ReportOptions {
+  /// The time limit T drawn on the processing-time figure, ms (0: not drawn, >= 0).
+  double time_limit_ms = 0.0;
+  /// The global optimisation that places the nodes (the paper's global map).
+  graph::OptimizerOptions optimizer;
+  /// Laser scans at the optimised poses (5 cm cells by default).
+  maps::OccupancyGridOptions grid;
+  /// Depth at the optimised poses, written as cloud.ply when any node has depth.
+  maps::PointCloudOptions cloud;
+  bool write_cloud = true;
+
+  std::optional<std::string> validate() const;
+};
+
+struct SessionSummary {
+  MapId map_id = 0;
+  std::size_t nodes = 0;     ///< Stored nodes of the session.
+  std::size_t wm_nodes = 0;  ///< In the working memory (or STM) at the end.
+  /// Nodes in RAM (WM and STM) connected to the session's last node at the end of the run:
+  /// the local map it would be optimised in (0 when that node is in LTM).
+  std::size_t local_map_nodes = 0;
+  std::size_t loop_closures_intra = 0;  ///< Loop-closure links within the session.
+  std::size_t loop_closures_inter = 0;  ///< Loop-closure links to another session.
+};
+
+struct TimeSummary {
+  std::size_t frames = 0;
+  double mean_ms = 0.0, p50_ms = 0.0, p95_ms = 0.0, p99_ms = 0.0, max_ms = 0.0;
+};
+
+struct ReportSummary {
+  std::size_t nodes = 0;
+  std::size_t links = 0;
+  std::size_t sessions = 0;
+  /// Sessions with a node in the graph component of the newest node (joined by loop closures).
+  std::size_t connected_sessions = 0;
+  std::vector<SessionSummary> per_session;
+  std::size_t loop_closures_intra = 0;
+  std::size_t loop_closures_inter = 0;
+  std::size_t proximity_loop_closures = 0;  ///< Of those, found by proximity scan matching.
+  /// Frames whose loop-closure hypothesis failed geometric verification.
+  std::size_t rejected_hypotheses = 0;
+  TimeSummary time;
+  double time_limit_ms = 0.0;
+  double chi2_initial = 0.0, chi2_final = 0.0;  ///< Of the global optimisation.
+  /// Absolute trajectory error of the optimised nodes of the newest node's component against
+  /// the ground truth stored with them (rigid alignment), when there is any.
+  std::optional<double> ate_rmse_m;
+  std::size_t ate_pairs = 0;
+  std::vector<std::string> files;  ///< Written, relative to the report folder.
+};
+
+/// Writes the report of `storage` into `folder` (created; its files are overwritten):
+/// - time.png/.svg: processing time per frame against the frame index, T as a line;
+/// - memory.png/.svg: WM (and LTM) size per frame;
+/// - graph.png/.svg: the optimised graph from above, neighbour links blue, intra-session loop
+///   closures red, inter-session green, nodes coloured and marked per session;
+///   graph_raw.png/.svg: the same on the odometry poses (each session in its own frame);
+/// - y_over_time.png/.svg: the y of every optimised node against its stamp, loop closures as
+///   lines between the two nodes (the paper's loop-closure figure);
+/// - occupancy.png and occupancy.pgm/.yaml (map_server) when nodes carry laser scans;
+/// - cloud.ply when nodes carry depth (and options.write_cloud);
+/// - summary.md and summary.json.
+/// Throws InvalidOptionsError, IoError naming a file that cannot be written.
+ENGRAM_EXPORT ReportSummary writeReport(const storage::Storage& storage, const std::string& folder,
+                                        const ReportOptions& options = {});
+
+/// The summary as one JSON object (what summary.json holds).
+ENGRAM_EXPORT std::string toJson(const ReportSummary& summary);
+/// The summary as Markdown (what summary.md holds).
+ENGRAM_EXPORT std::string toMarkdown(const ReportSummary& summary);
+
+}  // namespace engram::report

@@ -1,0 +1,106 @@
+// The report summary as JSON and Markdown.
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "engram/report/report.hpp"
+
+namespace engram::report {
+namespace {
+
+std::string number(double value) {
+  if (!std::isfinite(value)) return "null";
+  char text[40];
+  std::snprintf(text, sizeof text, "%.9g", value);
+  return text;
+}
+
+std::string quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+std::string toJson(const ReportSummary& s) {
+  std::ostringstream out;
+  out << "{\n  \"nodes\": " << s.nodes << ",\n  \"links\": " << s.links
+      << ",\n  \"sessions\": " << s.sessions
+      << ",\n  \"connected_sessions\": " << s.connected_sessions
+      << ",\n  \"loop_closures_intra\": " << s.loop_closures_intra
+      << ",\n  \"loop_closures_inter\": " << s.loop_closures_inter
+      << ",\n  \"proximity_loop_closures\": " << s.proximity_loop_closures
+      << ",\n  \"rejected_hypotheses\": " << s.rejected_hypotheses
+      << ",\n  \"frames\": " << s.time.frames
+      << ",\n  \"time_limit_ms\": " << number(s.time_limit_ms)
+      << ",\n  \"mean_ms\": " << number(s.time.mean_ms)
+      << ",\n  \"p50_ms\": " << number(s.time.p50_ms)
+      << ",\n  \"p95_ms\": " << number(s.time.p95_ms)
+      << ",\n  \"p99_ms\": " << number(s.time.p99_ms)
+      << ",\n  \"max_ms\": " << number(s.time.max_ms)
+      << ",\n  \"chi2_initial\": " << number(s.chi2_initial)
+      << ",\n  \"chi2_final\": " << number(s.chi2_final)
+      << ",\n  \"ate_rmse_m\": " << (s.ate_rmse_m ? number(*s.ate_rmse_m) : "null")
+      << ",\n  \"ate_pairs\": " << s.ate_pairs << ",\n  \"per_session\": [";
+  for (std::size_t k = 0; k < s.per_session.size(); ++k) {
+    const SessionSummary& session = s.per_session[k];
+    out << (k == 0 ? "\n" : ",\n") << "    {\"map_id\": " << session.map_id
+        << ", \"nodes\": " << session.nodes << ", \"wm_nodes\": " << session.wm_nodes
+        << ", \"local_map_nodes\": " << session.local_map_nodes
+        << ", \"loop_closures_intra\": " << session.loop_closures_intra
+        << ", \"loop_closures_inter\": " << session.loop_closures_inter << "}";
+  }
+  out << (s.per_session.empty() ? "]" : "\n  ]") << ",\n  \"files\": [";
+  for (std::size_t k = 0; k < s.files.size(); ++k)
+    out << (k == 0 ? "" : ", ") << quoted(s.files[k]);
+  out << "]\n}\n";
+  return out.str();
+}
+
+std::string toMarkdown(const ReportSummary& s) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(1);
+  out << "# Map report\n\n"
+      << "| | |\n|---|--:|\n"
+      << "| nodes | " << s.nodes << " |\n"
+      << "| links | " << s.links << " |\n"
+      << "| sessions | " << s.sessions << " |\n"
+      << "| sessions joined to the newest node's map | " << s.connected_sessions << " |\n"
+      << "| loop closures within a session | " << s.loop_closures_intra << " |\n"
+      << "| loop closures between sessions | " << s.loop_closures_inter << " |\n"
+      << "| of which by proximity | " << s.proximity_loop_closures << " |\n"
+      << "| hypotheses rejected by verification | " << s.rejected_hypotheses << " |\n"
+      << "| frames | " << s.time.frames << " |\n";
+  if (s.time_limit_ms > 0.0) out << "| time limit T | " << s.time_limit_ms << " ms |\n";
+  out << "| processing time mean / p50 / p95 / p99 / max | " << s.time.mean_ms << " / "
+      << s.time.p50_ms << " / " << s.time.p95_ms << " / " << s.time.p99_ms << " / " << s.time.max_ms
+      << " ms |\n";
+  out.precision(3);
+  out << "| chi² before / after the global optimisation | " << s.chi2_initial << " / "
+      << s.chi2_final << " |\n";
+  if (s.ate_rmse_m) {
+    out << "| ATE RMSE of the global map | " << *s.ate_rmse_m << " m (" << s.ate_pairs
+        << " nodes) |\n";
+  } else {
+    out << "| ATE RMSE of the global map | no ground truth |\n";
+  }
+  out << "\n## Sessions\n\n"
+      << "| session | nodes | in WM/STM at the end | local map at the end | loop closures "
+         "within | loop closures to earlier sessions |\n"
+      << "|--:|--:|--:|--:|--:|--:|\n";
+  for (const SessionSummary& session : s.per_session) {
+    out << "| " << session.map_id + 1 << " | " << session.nodes << " | " << session.wm_nodes
+        << " | " << session.local_map_nodes << " | " << session.loop_closures_intra << " | "
+        << session.loop_closures_inter << " |\n";
+  }
+  out << "\n## Files\n\n";
+  for (const std::string& file : s.files) out << "- [" << file << "](" << file << ")\n";
+  return out.str();
+}
+
+}  // namespace engram::report
