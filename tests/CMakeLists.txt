@@ -113,3 +113,8 @@ engram_add_test(sim trajectory)
 target_link_libraries(engram_trajectory_test PRIVATE engram::sim)
 engram_add_test(sim world)
 target_link_libraries(engram_world_test PRIVATE engram::sim)
+
+# report: figures from a database (the report test makes one with the simulator).
+engram_add_test(report plot)
+engram_add_test(report report)
+target_link_libraries(engram_report_test PRIVATE engram::sim)
