@@ -12,8 +12,9 @@
 // (.clf, .log, optionally .gz/.bz2) stands for the laser poses of its laser lines, stamped with
 // the logger's clock (as the corrected logs of the Freiburg benchmark are). REL is a
 // relations file ("t1 t2 x y z roll pitch yaw") or a CARMEN log, whose consecutive laser poses
-// then give the relations (e.g. the corrected logs of the Freiburg benchmark). Exit status: 0 on
-// success, 2 on bad input.
+// then give the relations (e.g. the corrected logs of the Freiburg benchmark). MAP.db is scored
+// frame by frame in the order it processed them, on the first as many frames of GT_MATRIX.
+// Exit status: 0 on success, 2 on bad input.
 #include <engram/core/errors.hpp>
 #include <engram/eval/loop_closure_evaluation.hpp>
 #include <engram/eval/relations.hpp>
@@ -262,7 +263,7 @@ void relations(const Arguments& arguments) {
 }
 
 void lcd(const Arguments& arguments) {
-  const engram::io::LoopClosureGroundTruth truth =
+  engram::io::LoopClosureGroundTruth truth =
       engram::io::readLoopClosureGroundTruth(arguments.inputs[0]);
   engram::storage::SqliteStorageOptions storage_options;
   storage_options.read_only = true;
@@ -274,6 +275,13 @@ void lcd(const Arguments& arguments) {
     throw engram::DataError(arguments.inputs[1] + " holds " + std::to_string(detections.size()) +
                             " frames but the ground truth " + arguments.inputs[0] + " only " +
                             std::to_string(truth.frameCount()));
+  }
+  // A database of the first N frames of a run is scored on the first N frames of its ground
+  // truth (e.g. two of the five simulated sessions).
+  const std::size_t ground_truth_frames = truth.frameCount();
+  if (detections.size() < ground_truth_frames) {
+    const int n = static_cast<int>(detections.size());
+    truth = engram::io::LoopClosureGroundTruth(truth.matrix()(cv::Rect(0, 0, n, n)).clone());
   }
   const engram::eval::LoopClosureScore score = engram::eval::scoreDetections(truth, detections);
   const engram::eval::PrecisionSweep sweep =
@@ -287,8 +295,8 @@ void lcd(const Arguments& arguments) {
         score.precision, score.recall, sweep.score.recall, sweep.threshold, unmapped);
     return;
   }
-  std::printf("%zu frames, %zu with a loop closure in the ground truth\n", score.frames,
-              score.loop_frames);
+  std::printf("%zu frames (of %zu in the ground truth), %zu with a loop closure there\n",
+              score.frames, ground_truth_frames, score.loop_frames);
   std::printf("accepted: %zu true, %zu false; precision %.2f %%, recall %.2f %%\n",
               score.true_positives, score.false_positives, 100.0 * score.precision,
               100.0 * score.recall);
