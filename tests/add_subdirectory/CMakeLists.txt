@@ -11,4 +11,4 @@ if(ENGRAM_BUILD_TESTS OR ENGRAM_BUILD_EXAMPLES OR ENGRAM_INSTALL)
 endif()
 
 add_executable(engram_consumer ${ENGRAM_SOURCE_DIR}/tests/find_package/main.cpp)
-target_link_libraries(engram_consumer PRIVATE engram::engram)
+target_link_libraries(engram_consumer PRIVATE engram::engram engram::sim)
