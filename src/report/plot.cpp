@@ -374,7 +374,7 @@ void drawFigure(const Figure& figure, Canvas& canvas) {
   };
   std::vector<Entry> entries;
   for (const Series& series : figure.series) {
-    if (!series.label.empty())
+    if (!series.label.empty() && !series.points.empty())
       entries.push_back({series.label, series.colour, series.style != SeriesStyle::kMarkers,
                          series.marker, false});
   }
@@ -387,8 +387,27 @@ void drawFigure(const Figure& figure, Canvas& canvas) {
   double widest = 0.0;
   for (const Entry& entry : entries) widest = std::max(widest, textWidth(entry.label, 11.0));
   const double row = 20.0;
-  const cv::Rect2d box(area.x + area.width - widest - 60.0, area.y + 8.0, widest + 52.0,
-                       row * static_cast<double>(entries.size()) + 8.0);
+  const double box_width = widest + 52.0;
+  const double box_height = row * static_cast<double>(entries.size()) + 8.0;
+  // The corner of the plot where the box hides the fewest data points (top right on a tie).
+  const cv::Rect2d corners[] = {
+      {area.x + area.width - box_width - 8.0, area.y + 8.0, box_width, box_height},
+      {area.x + 8.0, area.y + 8.0, box_width, box_height},
+      {area.x + area.width - box_width - 8.0, area.y + area.height - box_height - 8.0, box_width,
+       box_height},
+      {area.x + 8.0, area.y + area.height - box_height - 8.0, box_width, box_height}};
+  cv::Rect2d box = corners[0];
+  std::size_t fewest = std::numeric_limits<std::size_t>::max();
+  for (const cv::Rect2d& corner : corners) {
+    std::size_t hidden = 0;
+    for (const Series& series : figure.series) {
+      for (const cv::Point2d& p : series.points) hidden += corner.contains(toCanvas(p)) ? 1 : 0;
+    }
+    if (hidden < fewest) {
+      fewest = hidden;
+      box = corner;
+    }
+  }
   canvas.rectangle(box, cv::Scalar(255, 255, 255), dark);
   for (std::size_t k = 0; k < entries.size(); ++k) {
     const Entry& entry = entries[k];
@@ -428,10 +447,11 @@ void writeFigure(const Figure& figure, const std::string& path) {
 }
 
 cv::Scalar categoryColour(std::size_t index) {
-  // Tableau-like hues that stay apart from the blue / red / green of the link kinds.
-  static const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255},  {189, 103, 148},
-                                        {75, 86, 140},  {194, 119, 227}, {127, 127, 127},
-                                        {34, 189, 188}, {207, 190, 23}};
+  // Hues away from the blue, red and green that mark the link kinds (BGR): orange, purple,
+  // brown, magenta, olive, black, gold, grey.
+  static const cv::Scalar kColours[] = {{14, 127, 255}, {189, 103, 148}, {40, 70, 140},
+                                        {194, 60, 227}, {34, 150, 150},  {30, 30, 30},
+                                        {0, 190, 240},  {150, 150, 150}};
   return kColours[index % (sizeof kColours / sizeof kColours[0])];
 }
 

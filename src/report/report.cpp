@@ -92,6 +92,8 @@ ReportData gather(const storage::Storage& storage, const ReportOptions& options,
     data.nodes.emplace(id, info);
   }
   data.sessions.assign(sessions.begin(), sessions.end());
+  if (!data.graph.poses.empty())
+    data.joined = graph::connectedComponent(data.graph, graph::newestNode(data.graph));
   return data;
 }
 
@@ -103,17 +105,14 @@ void summarizeGraph(const ReportData& data, ReportSummary& summary) {
   summary.chi2_final = data.optimized.chi2_final;
   std::map<MapId, SessionSummary> sessions;
   for (const MapId map_id : data.sessions) sessions[map_id].map_id = map_id;
-  std::map<MapId, NodeId> last_node;
-  std::set<NodeId> in_ram;
   for (const auto& [id, info] : data.nodes) {
     SessionSummary& session = sessions[info.map_id];
     ++session.nodes;
-    if (info.location != storage::MemoryLocation::kLongTerm) {
-      ++session.wm_nodes;
-      in_ram.insert(id);
-    }
-    last_node[info.map_id] = std::max(last_node[info.map_id], id);
+    if (info.location != storage::MemoryLocation::kLongTerm) ++session.wm_nodes;
   }
+  // The local map as the session's last frame saw it (frame statistics, schema version 4).
+  for (const storage::FrameStatistics& row : data.statistics)
+    sessions[row.map_id].local_map_nodes = static_cast<std::size_t>(row.local_map_size);
   for (const Link& link : data.graph.links) {
     const LinkClass kind = data.classify(link);
     if (kind != LinkClass::kIntraSession && kind != LinkClass::kInterSession) continue;
@@ -128,17 +127,12 @@ void summarizeGraph(const ReportData& data, ReportSummary& summary) {
     }
     if (link.kind == LinkKind::kProximityLoopClosure) ++summary.proximity_loop_closures;
   }
-  const PoseGraph ram = graph::subgraph(data.graph, in_ram);
-  for (auto& [map_id, session] : sessions) {
-    const NodeId last = last_node[map_id];
-    if (in_ram.count(last)) session.local_map_nodes = graph::connectedComponent(ram, last).size();
-    summary.per_session.push_back(session);
-  }
-  if (!data.graph.poses.empty()) {
-    std::set<MapId> connected;
-    for (const NodeId id : graph::connectedComponent(data.graph, graph::newestNode(data.graph)))
-      connected.insert(data.nodes.at(id).map_id);
-    summary.connected_sessions = connected.size();
+  for (auto& [map_id, session] : sessions) summary.per_session.push_back(session);
+  std::set<MapId> connected;
+  for (const NodeId id : data.joined) connected.insert(data.nodes.at(id).map_id);
+  summary.connected_sessions = connected.size();
+  for (const MapId map_id : data.sessions) {
+    if (!connected.count(map_id)) summary.unjoined_sessions.push_back(map_id);
   }
   for (const auto& row : data.statistics) {
     if (row.rejected_loop_closure_id != kInvalidNodeId) ++summary.rejected_hypotheses;
@@ -147,9 +141,8 @@ void summarizeGraph(const ReportData& data, ReportSummary& summary) {
 
 // ATE of the optimised nodes joined to the newest one against their stored ground truth.
 void measureAte(const ReportData& data, ReportSummary& summary) {
-  if (data.graph.poses.empty()) return;
   io::Trajectory truth, estimate;
-  for (const NodeId id : graph::connectedComponent(data.graph, graph::newestNode(data.graph))) {
+  for (const NodeId id : data.joined) {
     const NodeInfo& info = data.nodes.at(id);
     if (!info.ground_truth) continue;
     const auto stamp = static_cast<double>(truth.size());  // pairs by construction
@@ -166,14 +159,18 @@ void measureAte(const ReportData& data, ReportSummary& summary) {
   }
 }
 
+// The map_server reading of the grid: free white, occupied black, unknown and uncertain grey.
 cv::Mat gridImage(const io::OccupancyGrid& grid) {
+  const io::OccupancyGridFileOptions thresholds;
   cv::Mat image(grid.cells.size(), CV_8UC1);
   for (int row = 0; row < grid.cells.rows; ++row) {
     for (int column = 0; column < grid.cells.cols; ++column) {
       const auto cell = grid.cells.at<std::int8_t>(row, column);
+      std::uint8_t value = 205;
+      if (cell >= 0 && cell / 100.0 > thresholds.occupied_thresh) value = 0;
+      if (cell >= 0 && cell / 100.0 < thresholds.free_thresh) value = 254;
       // Row 0 is the lowest y; the image's first row is the highest.
-      image.at<std::uint8_t>(grid.cells.rows - 1 - row, column) =
-          cell < 0 ? 205 : static_cast<std::uint8_t>(std::lround(255.0 * (100 - cell) / 100.0));
+      image.at<std::uint8_t>(grid.cells.rows - 1 - row, column) = value;
     }
   }
   return image;
@@ -183,7 +180,10 @@ void writeOccupancy(const ReportData& data, const std::map<NodeId, LaserScan>& s
                     const ReportOptions& options, const std::filesystem::path& folder,
                     ReportSummary& summary) {
   std::vector<maps::PlacedScan> placed;
-  for (const auto& [id, scan] : scans) placed.push_back({data.optimized.poses.at(id), &scan});
+  // Only the global map: sessions not joined to it have poses in frames of their own.
+  for (const auto& [id, scan] : scans) {
+    if (data.joined.count(id)) placed.push_back({data.optimized.poses.at(id), &scan});
+  }
   if (placed.empty()) return;
   const io::OccupancyGrid grid = maps::buildOccupancyGrid(placed, options.grid);
   io::writeOccupancyGrid(grid, (folder / "occupancy").string());
@@ -198,7 +198,7 @@ void writeCloud(const storage::Storage& storage, const ReportData& data,
                 ReportSummary& summary) {
   std::vector<NodeId> ids;
   for (const auto& [id, info] : data.nodes) {
-    if (info.has_depth) ids.push_back(id);
+    if (info.has_depth && data.joined.count(id)) ids.push_back(id);
   }
   if (ids.empty() || !options.write_cloud) return;
   io::PointCloud cloud;
@@ -239,7 +239,10 @@ ReportSummary writeReport(const storage::Storage& storage, const std::string& fo
   std::map<NodeId, LaserScan> scans;
   const ReportData data = gather(storage, options, scans);
   ReportSummary summary;
+  // T as the options give it, else as the database recorded it for the last frame.
   summary.time_limit_ms = options.time_limit_ms;
+  if (summary.time_limit_ms == 0.0 && !data.statistics.empty())
+    summary.time_limit_ms = data.statistics.back().time_limit_ms;
   summary.time = summarizeTimes(data.statistics);
   summarizeGraph(data, summary);
   measureAte(data, summary);

@@ -3,6 +3,7 @@
 
 #include <map>
 #include <optional>
+#include <set>
 #include <vector>
 
 #include "engram/core/link.hpp"
@@ -30,6 +31,9 @@ struct ReportData {
   std::map<NodeId, NodeInfo> nodes;
   std::vector<storage::FrameStatistics> statistics;
   std::vector<MapId> sessions;  ///< increasing
+  /// The global map: the nodes joined to the newest one (the others keep their odometry poses,
+  /// each session in its own frame).
+  std::set<NodeId> joined;
 
   LinkClass classify(const Link& link) const;
   bool isLoopClosure(const Link& link) const {

@@ -1,6 +1,7 @@
 #include "report_figures.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 
 #include "plot.hpp"
@@ -44,10 +45,18 @@ void writeTimeFigure(const ReportData& data, double time_limit_ms, const std::st
   for (const storage::FrameStatistics& row : data.statistics)
     times.points.emplace_back(static_cast<double>(row.frame_index), row.total_ms);
   figure.series.push_back(std::move(times));
+  char label[64];
   if (time_limit_ms > 0.0) {
-    figure.reference_lines.push_back(
-        {time_limit_ms, "T = " + std::to_string(static_cast<long>(time_limit_ms)) + " ms",
-         kIntraRed, true});
+    std::snprintf(label, sizeof label, "T = %g ms", time_limit_ms);
+    figure.reference_lines.push_back({time_limit_ms, label, kIntraRed, true});
+  } else {
+    // T as recorded with each frame (it may change between sessions).
+    Series limit = makeSeries("time limit T", SeriesStyle::kLine, kIntraRed, 2.0);
+    for (const storage::FrameStatistics& row : data.statistics) {
+      if (row.time_limit_ms > 0.0)
+        limit.points.emplace_back(static_cast<double>(row.frame_index), row.time_limit_ms);
+    }
+    if (!limit.points.empty()) figure.series.push_back(std::move(limit));
   }
   writeBoth(figure, folder, "time", files);
 }
@@ -73,13 +82,17 @@ void writeMemoryFigure(const ReportData& data, const std::string& folder,
 
 void writeGraphFigure(const ReportData& data, bool optimized, const std::string& folder,
                       std::vector<std::string>& files) {
-  const std::map<NodeId, Transform>& poses = optimized ? data.optimized.poses : data.graph.poses;
+  // The optimised figure shows the global map only: unjoined sessions are in frames of their own.
+  std::map<NodeId, Transform> poses;
+  for (const auto& [id, pose] : optimized ? data.optimized.poses : data.graph.poses) {
+    if (!optimized || data.joined.count(id)) poses.emplace(id, pose);
+  }
   const auto at = [&](NodeId id) {
     const Eigen::Vector3d p = poses.at(id).translation();
     return cv::Point2d(p.x(), p.y());
   };
   Figure figure;
-  figure.title = optimized ? "Graph, optimised (global map)"
+  figure.title = optimized ? "Global map, optimised (the sessions joined to the newest node)"
                            : "Graph on the odometry (each session in its own frame)";
   figure.x_label = "x (m)";
   figure.y_label = "y (m)";
@@ -127,7 +140,7 @@ void writeYOverTimeFigure(const ReportData& data, const std::string& folder,
                        data.optimized.poses.at(id).translation().y());
   };
   Figure figure;
-  figure.title = "y of every node over time, with its loop closures";
+  figure.title = "y of every node of the global map over time, with its loop closures";
   figure.x_label = "time (s)";
   figure.y_label = "y (m)";
   std::vector<Series> nodes;
@@ -145,7 +158,7 @@ void writeYOverTimeFigure(const ReportData& data, const std::string& folder,
   for (const Link& link : data.graph.links) {
     const LinkClass kind = data.classify(link);
     if (kind != LinkClass::kIntraSession && kind != LinkClass::kInterSession) continue;
-    if (!data.optimized.poses.count(link.from) || !data.optimized.poses.count(link.to)) continue;
+    if (!data.joined.count(link.from) || !data.joined.count(link.to)) continue;
     Series& series = kind == LinkClass::kIntraSession ? intra : inter;
     series.points.push_back(at(link.from));
     series.points.push_back(at(link.to));

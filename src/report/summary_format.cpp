@@ -30,8 +30,10 @@ std::string toJson(const ReportSummary& s) {
   std::ostringstream out;
   out << "{\n  \"nodes\": " << s.nodes << ",\n  \"links\": " << s.links
       << ",\n  \"sessions\": " << s.sessions
-      << ",\n  \"connected_sessions\": " << s.connected_sessions
-      << ",\n  \"loop_closures_intra\": " << s.loop_closures_intra
+      << ",\n  \"connected_sessions\": " << s.connected_sessions << ",\n  \"unjoined_sessions\": [";
+  for (std::size_t k = 0; k < s.unjoined_sessions.size(); ++k)
+    out << (k == 0 ? "" : ", ") << s.unjoined_sessions[k];
+  out << "],\n  \"loop_closures_intra\": " << s.loop_closures_intra
       << ",\n  \"loop_closures_inter\": " << s.loop_closures_inter
       << ",\n  \"proximity_loop_closures\": " << s.proximity_loop_closures
       << ",\n  \"rejected_hypotheses\": " << s.rejected_hypotheses
@@ -70,8 +72,14 @@ std::string toMarkdown(const ReportSummary& s) {
       << "| nodes | " << s.nodes << " |\n"
       << "| links | " << s.links << " |\n"
       << "| sessions | " << s.sessions << " |\n"
-      << "| sessions joined to the newest node's map | " << s.connected_sessions << " |\n"
-      << "| loop closures within a session | " << s.loop_closures_intra << " |\n"
+      << "| sessions joined to the newest node's map (the global map) | " << s.connected_sessions
+      << " |\n";
+  if (!s.unjoined_sessions.empty()) {
+    out << "| sessions not joined (in graph_raw only) |";
+    for (const MapId map_id : s.unjoined_sessions) out << ' ' << map_id + 1;
+    out << " |\n";
+  }
+  out << "| loop closures within a session | " << s.loop_closures_intra << " |\n"
       << "| loop closures between sessions | " << s.loop_closures_inter << " |\n"
       << "| of which by proximity | " << s.proximity_loop_closures << " |\n"
       << "| hypotheses rejected by verification | " << s.rejected_hypotheses << " |\n"
@@ -90,8 +98,8 @@ std::string toMarkdown(const ReportSummary& s) {
     out << "| ATE RMSE of the global map | no ground truth |\n";
   }
   out << "\n## Sessions\n\n"
-      << "| session | nodes | in WM/STM at the end | local map at the end | loop closures "
-         "within | loop closures to earlier sessions |\n"
+      << "| session | nodes | in WM/STM at the end | local map at its last frame | loop "
+         "closures within | loop closures to earlier sessions |\n"
       << "|--:|--:|--:|--:|--:|--:|\n";
   for (const SessionSummary& session : s.per_session) {
     out << "| " << session.map_id + 1 << " | " << session.nodes << " | " << session.wm_nodes

@@ -1,6 +1,7 @@
 #include "engram/rtabmap.hpp"
 
 #include <chrono>
+#include <limits>
 #include <utility>
 
 #include "engram/core/check.hpp"
@@ -70,6 +71,7 @@ struct Rtabmap::Impl {
   void retrieveFromLongTermMemory(ProcessResult& result);
   void transferToLongTermMemory(double frame_time_ms, ProcessResult& result);
   void saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result);
+  std::size_t localMapSize(NodeId node) const;
 
   RtabmapOptions options;
   std::unique_ptr<storage::Storage> storage;  // declared before memory: outlives it
@@ -261,6 +263,16 @@ void Rtabmap::Impl::transferToLongTermMemory(double frame_time_ms, ProcessResult
   result.times.transfer_ms = stopwatch.elapsedMs();
 }
 
+// The local map of the frame: the nodes in RAM that links join to its node (neighbour and loop
+// closure links of any length; nodes in LTM cut the paths).
+std::size_t Rtabmap::Impl::localMapSize(NodeId node) const {
+  std::size_t size = 0;
+  for (const auto& [id, depth] : memory.neighborhood(node, std::numeric_limits<int>::max())) {
+    if (memory.node(id) != nullptr) ++size;
+  }
+  return size;
+}
+
 // One storage batch per frame; the statistics time is the frame's up to this write.
 void Rtabmap::Impl::saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result) {
   const Stopwatch stopwatch;
@@ -291,6 +303,8 @@ void Rtabmap::Impl::saveFrame(const SensorData& data, double frame_time_ms, Proc
   statistics.retrieval_ms = result.times.retrieval_ms;
   statistics.transfer_ms = result.times.transfer_ms;
   statistics.total_ms = frame_time_ms;
+  statistics.local_map_size = static_cast<std::int64_t>(localMapSize(result.node_id));
+  statistics.time_limit_ms = options.memory.time_limit_ms;
   memory.commitFrame(statistics);
   result.times.storage_ms = stopwatch.elapsedMs();
 }

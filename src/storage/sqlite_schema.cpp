@@ -132,6 +132,13 @@ ALTER TABLE frame_statistics ADD COLUMN rejected_loop_closure_id INTEGER NOT NUL
 ALTER TABLE frame_statistics ADD COLUMN verification_ms REAL NOT NULL DEFAULT 0;
 )sql";
 
+// Version 4: reports from the database alone (issue 8) — the local-map size and the time
+// limit of each frame.
+constexpr const char* kMigration4 = R"sql(
+ALTER TABLE frame_statistics ADD COLUMN local_map_size INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE frame_statistics ADD COLUMN time_limit_ms REAL NOT NULL DEFAULT 0;
+)sql";
+
 constexpr char kSqliteHeader[16] = {'S', 'Q', 'L', 'i', 't', 'e', ' ', 'f',
                                     'o', 'r', 'm', 'a', 't', ' ', '3', '\0'};
 
@@ -264,6 +271,7 @@ const std::vector<Migration>& migrations() {
       {1, "map: sessions, nodes, features, sensor data, links, words", kMigration1},
       {2, "frame statistics, resume state, nodes by location", kMigration2},
       {3, "frame statistics: rejected loop closure, verification time", kMigration3},
+      {4, "frame statistics: local-map size, time limit", kMigration4},
   };
   return list;
 }

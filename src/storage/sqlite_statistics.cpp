@@ -9,15 +9,15 @@
 namespace engram::storage::sqlite {
 namespace {
 
-// FrameStatistics <-> the columns of frame_statistics (migrations 2 and 3), one entry per field, so
-// that the insert and the select cannot drift apart from each other.
+// FrameStatistics <-> the columns of frame_statistics (migrations 2, 3 and 4), one entry per field,
+// so that the insert and the select cannot drift apart from each other.
 using StatisticsMember = std::variant<std::int64_t FrameStatistics::*, double FrameStatistics::*,
                                       bool FrameStatistics::*, MapId FrameStatistics::*>;
 struct StatisticsColumn {
   const char* name;
   StatisticsMember member;
 };
-constexpr std::array<StatisticsColumn, 26> kStatisticsColumns = {{
+constexpr std::array<StatisticsColumn, 28> kStatisticsColumns = {{
     {"frame_index", &FrameStatistics::frame_index},
     {"frame_id", &FrameStatistics::frame_id},
     {"stamp", &FrameStatistics::stamp},
@@ -44,6 +44,8 @@ constexpr std::array<StatisticsColumn, 26> kStatisticsColumns = {{
     {"total_ms", &FrameStatistics::total_ms},
     {"rejected_loop_closure_id", &FrameStatistics::rejected_loop_closure_id},
     {"verification_ms", &FrameStatistics::verification_ms},
+    {"local_map_size", &FrameStatistics::local_map_size},
+    {"time_limit_ms", &FrameStatistics::time_limit_ms},
 }};
 
 std::string columnList() {

@@ -80,7 +80,8 @@ void InMemoryStorage::Impl::check(const FrameBatch& batch) const {
     ENGRAM_CHECK(word.id > 0 && word.descriptor.rows == 1, "InMemoryStorage::write: word ", word.id,
                  " needs an id > 0 and one descriptor row");
     ENGRAM_CHECK(word.descriptor.type() == CV_8UC1 || word.descriptor.type() == CV_32FC1,
-                 "InMemoryStorage::write: word ", word.id, ": descriptor must be CV_8UC1 or CV_32FC1");
+                 "InMemoryStorage::write: word ", word.id,
+                 ": descriptor must be CV_8UC1 or CV_32FC1");
     ENGRAM_CHECK(!words.count(word.id) && batch_words.insert(word.id).second,
                  "InMemoryStorage::write: word ", word.id, " already exists");
   }
@@ -115,7 +116,8 @@ void InMemoryStorage::Impl::check(const FrameBatch& batch) const {
                                      : std::find_if(batch.new_nodes.begin(), batch.new_nodes.end(),
                                                     [&](const FrameBatch::NewNode& node) {
                                                       return node.record.id == update.id;
-                                                    })->record.words.size();
+                                                    })
+                                           ->record.words.size();
     ENGRAM_CHECK(update.words.size() == expected, "InMemoryStorage::write: ", update.words.size(),
                  " words for node ", update.id, " which has ", expected);
   }
@@ -161,7 +163,8 @@ void InMemoryStorage::write(const FrameBatch& batch) {
     record.location = update.location;
     record.wm_order = update.wm_order;
   }
-  for (const NodeWordsUpdate& update : batch.word_updates) store.nodes.at(update.id).words = update.words;
+  for (const NodeWordsUpdate& update : batch.word_updates)
+    store.nodes.at(update.id).words = update.words;
   if (batch.statistics) store.statistics[batch.statistics->frame_index] = *batch.statistics;
   if (batch.resume_state) store.resume_state = batch.resume_state;
 }
@@ -217,10 +220,18 @@ std::vector<NodeId> InMemoryStorage::nodesIn(MemoryLocation location) const {
   return ids;
 }
 
-std::int64_t InMemoryStorage::nodeCount() const { return static_cast<std::int64_t>(impl_->nodes.size()); }
-std::int64_t InMemoryStorage::wordCount() const { return static_cast<std::int64_t>(impl_->words.size()); }
-NodeId InMemoryStorage::maxNodeId() const { return impl_->max_node_id; }
-WordId InMemoryStorage::maxWordId() const { return impl_->max_word_id; }
+std::int64_t InMemoryStorage::nodeCount() const {
+  return static_cast<std::int64_t>(impl_->nodes.size());
+}
+std::int64_t InMemoryStorage::wordCount() const {
+  return static_cast<std::int64_t>(impl_->words.size());
+}
+NodeId InMemoryStorage::maxNodeId() const {
+  return impl_->max_node_id;
+}
+WordId InMemoryStorage::maxWordId() const {
+  return impl_->max_word_id;
+}
 
 std::vector<SessionRecord> InMemoryStorage::sessions() const {
   std::vector<SessionRecord> result;
@@ -235,8 +246,12 @@ std::vector<FrameStatistics> InMemoryStorage::statistics() const {
   return result;
 }
 
-std::optional<ResumeState> InMemoryStorage::resumeState() const { return impl_->resume_state; }
+std::optional<ResumeState> InMemoryStorage::resumeState() const {
+  return impl_->resume_state;
+}
 
-std::string InMemoryStorage::describe() const { return "memory"; }
+std::string InMemoryStorage::describe() const {
+  return "memory";
+}
 
 }  // namespace engram::storage

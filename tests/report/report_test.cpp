@@ -31,6 +31,7 @@ std::size_t makeDatabase(const std::filesystem::path& folder, const std::string&
   sim::writeWorld(sim::defaultFloorPlan(), world, (folder / "world").string());
   RtabmapOptions options;
   options.storage.database_path = database;
+  options.memory.time_limit_ms = 5000.0;  // recorded with each frame; never reached here
   Rtabmap rtabmap(options);
   for (const char* session : {"session_1", "session_2"}) {
     const io::TumRgbdDataset dataset((folder / "world" / session).string());
@@ -56,8 +57,7 @@ TEST(WriteReport, WritesEveryFigureAndASummaryThatAgreesWithTheDatabase) {
   storage::SqliteStorageOptions read_only;
   read_only.read_only = true;
   const storage::SqliteStorage storage(database, read_only);
-  ReportOptions options;
-  options.time_limit_ms = 700.0;
+  ReportOptions options;  // T from the database
   const std::filesystem::path out = folder.path() / "report";
   const ReportSummary summary = writeReport(storage, out.string(), options);
 
@@ -82,7 +82,14 @@ TEST(WriteReport, WritesEveryFigureAndASummaryThatAgreesWithTheDatabase) {
   EXPECT_EQ(summary.nodes, static_cast<std::size_t>(storage.nodeCount()));
   ASSERT_EQ(summary.per_session.size(), 2u);
   EXPECT_EQ(summary.per_session[0].nodes + summary.per_session[1].nodes, summary.nodes);
-  EXPECT_EQ(summary.time_limit_ms, 700.0);
+  EXPECT_EQ(summary.time_limit_ms, 5000.0) << "as the database recorded it";
+  for (const SessionSummary& session : summary.per_session) {
+    // Every node stays in RAM; without loop closure, a session's local map is its own chain.
+    EXPECT_EQ(session.wm_nodes, session.nodes);
+    if (summary.loop_closures_inter == 0) {
+      EXPECT_EQ(session.local_map_nodes, session.nodes) << "session " << session.map_id;
+    }
+  }
   EXPECT_GE(summary.time.max_ms, summary.time.p95_ms);
   EXPECT_GE(summary.time.p95_ms, summary.time.p50_ms);
   ASSERT_TRUE(summary.ate_rmse_m) << "the simulator's ground truth is stored with the nodes";
@@ -94,10 +101,134 @@ TEST(WriteReport, WritesEveryFigureAndASummaryThatAgreesWithTheDatabase) {
   for (const char* key :
        {"\"nodes\": ", "\"sessions\": 2", "\"connected_sessions\": ", "\"loop_closures_intra\": ",
         "\"loop_closures_inter\": ", "\"rejected_hypotheses\": ", "\"p95_ms\": ",
-        "\"time_limit_ms\": 700", "\"ate_rmse_m\": ", "\"per_session\": ["}) {
-    EXPECT_NE(json.find(key), std::string::npos) << key;
+        "\"time_limit_ms\": 5000", "\"ate_rmse_m\": ", "\"per_session\": ["}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << " in " << json;
   }
   EXPECT_NE(contents(out / "summary.md").find("| sessions | 2 |"), std::string::npos);
+}
+
+// A database written directly with known links: session 1 (nodes 1-20, 1 m apart along y = 0,
+// nodes 1-10 in LTM) with a loop closure 15 -> 20; session 2 (21-25) joined to nothing;
+// session 3 (26-45, along y = 1) with loop closures to session 1 at 31 and 36 and a proximity
+// loop closure 40 -> 45. Odometry is exact in each session's own frame.
+void writeKnownMap(storage::Storage& storage) {
+  const auto truthOf = [](NodeId id) {
+    if (id <= 20) return makePlanarTransform(static_cast<double>(id - 1), 0.0, 0.0);
+    if (id <= 25) return makePlanarTransform(static_cast<double>(id - 21), 10.0, 0.0);
+    return makePlanarTransform(static_cast<double>(id - 26), 1.0, 0.0);
+  };
+  const auto link = [&](NodeId from, NodeId to, LinkKind kind) {
+    Link link;
+    link.from = from;
+    link.to = to;
+    link.kind = kind;
+    link.transform = truthOf(from).inverse() * truthOf(to);
+    return link;
+  };
+  const NodeId first_of[] = {1, 21, 26};
+  for (NodeId id = 1; id <= 45; ++id) {
+    const MapId map_id = id <= 20 ? 0 : id <= 25 ? 1 : 2;
+    storage::FrameBatch batch;
+    if (id == first_of[map_id]) batch.new_session = storage::SessionRecord{map_id, 0.0};
+    storage::FrameBatch::NewNode node;
+    node.record.id = id;
+    node.record.map_id = map_id;
+    node.record.stamp = static_cast<double>(id);
+    node.record.frame_id = id;
+    node.record.odometry_pose = truthOf(first_of[map_id]).inverse() * truthOf(id);
+    node.record.location =
+        id <= 10 ? storage::MemoryLocation::kLongTerm : storage::MemoryLocation::kWorking;
+    SensorData sensors;
+    sensors.id = id;
+    sensors.stamp = node.record.stamp;
+    sensors.ground_truth = truthOf(id);
+    sensors.scan.ranges.assign(90, 2.0F);
+    sensors.scan.angle_min = static_cast<float>(-M_PI / 2);
+    sensors.scan.angle_increment = static_cast<float>(M_PI / 90);
+    sensors.scan.range_min = 0.1F;
+    sensors.scan.range_max = 10.0F;
+    node.sensor_data = sensors;
+    batch.new_nodes.push_back(node);
+    if (id != first_of[map_id]) batch.new_links.push_back(link(id - 1, id, LinkKind::kNeighbor));
+    storage::FrameStatistics row;
+    row.frame_index = id;
+    row.frame_id = id;
+    row.node_id = id;
+    row.map_id = map_id;
+    row.total_ms = static_cast<double>(id);
+    row.time_limit_ms = 40.0;
+    row.local_map_size = 100 + id;
+    if (id == 20) batch.new_links.push_back(link(15, 20, LinkKind::kGlobalLoopClosure));
+    if (id == 31 || id == 36)
+      batch.new_links.push_back(link(id, id - 25, LinkKind::kGlobalLoopClosure));
+    if (id == 45) batch.new_links.push_back(link(40, 45, LinkKind::kProximityLoopClosure));
+    if (id == 40) row.rejected_loop_closure_id = 3;
+    batch.statistics = row;
+    storage.write(batch);
+  }
+}
+
+// Pixels whose channel `dominant` (0 blue, 1 green, 2 red) exceeds both others by `margin`.
+int pixelsOf(const cv::Mat& image, int dominant, int margin) {
+  int count = 0;
+  for (int v = 0; v < image.rows; ++v) {
+    for (int u = 0; u < image.cols; ++u) {
+      const cv::Vec3b p = image.at<cv::Vec3b>(v, u);
+      const int a = p[(dominant + 1) % 3], b = p[(dominant + 2) % 3];
+      count += p[dominant] > a + margin && p[dominant] > b + margin ? 1 : 0;
+    }
+  }
+  return count;
+}
+
+TEST(WriteReport, CountsAndDrawsTheLinksOfAKnownMap) {
+  testing::TemporaryDirectory folder;
+  storage::InMemoryStorage storage;
+  writeKnownMap(storage);
+  const ReportSummary summary = writeReport(storage, folder.file("report"));
+  EXPECT_EQ(summary.nodes, 45u);
+  EXPECT_EQ(summary.sessions, 3u);
+  EXPECT_EQ(summary.connected_sessions, 2u);
+  EXPECT_EQ(summary.unjoined_sessions, std::vector<MapId>{1});
+  EXPECT_EQ(summary.loop_closures_intra, 2u);
+  EXPECT_EQ(summary.loop_closures_inter, 2u);
+  EXPECT_EQ(summary.proximity_loop_closures, 1u);
+  EXPECT_EQ(summary.rejected_hypotheses, 1u);
+  EXPECT_EQ(summary.time_limit_ms, 40.0);
+  EXPECT_EQ(summary.time.max_ms, 45.0);
+  EXPECT_EQ(summary.time.p50_ms, 23.0);  // nearest rank of 1..45
+  ASSERT_EQ(summary.per_session.size(), 3u);
+  const std::size_t nodes[] = {20, 5, 20}, wm[] = {10, 5, 20}, local[] = {120, 125, 145},
+                    intra[] = {1, 0, 1}, inter[] = {0, 0, 2};
+  for (std::size_t s = 0; s < 3; ++s) {
+    EXPECT_EQ(summary.per_session[s].nodes, nodes[s]) << s;
+    EXPECT_EQ(summary.per_session[s].wm_nodes, wm[s]) << s;
+    EXPECT_EQ(summary.per_session[s].local_map_nodes, local[s]) << "its last frame's, " << s;
+    EXPECT_EQ(summary.per_session[s].loop_closures_intra, intra[s]) << s;
+    EXPECT_EQ(summary.per_session[s].loop_closures_inter, inter[s]) << s;
+  }
+  ASSERT_TRUE(summary.ate_rmse_m);
+  EXPECT_EQ(summary.ate_pairs, 40u) << "the global map: sessions 1 and 3";
+  EXPECT_LT(*summary.ate_rmse_m, 1e-6) << "exact links";
+
+  // The paper's colours: neighbour links blue, loop closures red within a session, green
+  // between sessions.
+  const cv::Mat graph = cv::imread(folder.file("report/graph.png"));
+  EXPECT_GT(pixelsOf(graph, 0, 60), 100) << "blue neighbour links";
+  EXPECT_GT(pixelsOf(graph, 2, 100), 100) << "red intra-session";
+  EXPECT_GT(pixelsOf(graph, 1, 60), 100) << "green inter-session";
+  // The unjoined session is in the odometry figure only (the legend lists drawn series).
+  const std::string global = contents(folder.path() / "report" / "graph.svg");
+  EXPECT_NE(global.find(">session 3<"), std::string::npos);
+  EXPECT_EQ(global.find(">session 2<"), std::string::npos);
+  EXPECT_NE(contents(folder.path() / "report" / "graph_raw.svg").find(">session 2<"),
+            std::string::npos);
+  // The global map's grid covers sessions 1 and 3 (x 0..19, y 0..1, plus 2 m beams), not the
+  // unjoined session 2 at y = 10.
+  const cv::Mat grid = cv::imread(folder.file("report/occupancy.png"), cv::IMREAD_GRAYSCALE);
+  EXPECT_LT(grid.rows * 0.05, 8.0) << "y from -2.5 to 3.5 m, not to 12.5 m";
+  EXPECT_NE(contents(folder.path() / "report" / "summary.json").find("\"unjoined_sessions\": [1]"),
+            std::string::npos);
 }
 
 TEST(WriteReport, RefusesBadOptionsAndAnUnwritableFolder) {

@@ -157,9 +157,9 @@ TEST(SqliteStorage, CreatesANewDatabaseWithTheCurrentSchema) {
     EXPECT_FALSE(storage.readOnly());
     EXPECT_EQ(scalar(path, "PRAGMA journal_mode"), "wal");
   }
-  EXPECT_EQ(SqliteStorage::currentSchemaVersion(), 3);
+  EXPECT_EQ(SqliteStorage::currentSchemaVersion(), 4);
   EXPECT_EQ(scalar(path, "PRAGMA application_id"), std::to_string(sqlite::kApplicationId));
-  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "3");
+  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "4");
   std::vector<std::string> objects;
   for (const auto& row : sqlite::queryRows(path, "SELECT name FROM sqlite_master ORDER BY name")) {
     objects.push_back(row[0]);
@@ -185,7 +185,7 @@ TEST(SqliteStorage, StatisticsTableHasOneColumnPerField) {
       "hypothesis_value", "loop_closure_id", "rehearsal_merged", "wm_size", "stm_size", "ltm_size",
       "dictionary_size", "words", "retrieved", "transferred", "features_ms", "memory_ms",
       "likelihood_ms", "posterior_ms", "hypothesis_ms", "retrieval_ms", "transfer_ms", "total_ms",
-      "rejected_loop_closure_id", "verification_ms"};
+      "rejected_loop_closure_id", "verification_ms", "local_map_size", "time_limit_ms"};
   // clang-format on
   EXPECT_EQ(columns, expected);
 }
@@ -298,7 +298,7 @@ TEST(SqliteStorage, MigratesAVersion1DatabaseKeepingItsData) {
   }
 
   SqliteStorage storage(path);
-  EXPECT_EQ(storage.schemaVersion(), 3);
+  EXPECT_EQ(storage.schemaVersion(), 4);
   EXPECT_EQ(storage.nodeCount(), 2);
   EXPECT_EQ(storage.wordCount(), 1);
   const std::optional<NodeRecord> node = storage.loadNode(1);
@@ -321,17 +321,21 @@ TEST(SqliteStorage, MigratesAVersion1DatabaseKeepingItsData) {
   EXPECT_EQ(storage.nodesIn(MemoryLocation::kWorking), std::vector<NodeId>{1});
   EXPECT_EQ(storage.sessions().size(), 1U);
   EXPECT_TRUE(storage.statistics().empty());
-  FrameBatch batch;  // what versions 2 and 3 add works
+  FrameBatch batch;  // what versions 2, 3 and 4 add works
   batch.statistics = FrameStatistics{};
   batch.statistics->frame_index = 1;
   batch.statistics->rejected_loop_closure_id = 2;
   batch.statistics->verification_ms = 1.25;
+  batch.statistics->local_map_size = 2;
+  batch.statistics->time_limit_ms = 700.0;
   batch.resume_state = ResumeState{};
   storage.write(batch);
   ASSERT_EQ(storage.statistics().size(), 1U);
   EXPECT_EQ(storage.statistics()[0].rejected_loop_closure_id, 2);
   EXPECT_EQ(storage.statistics()[0].verification_ms, 1.25);
-  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "3");
+  EXPECT_EQ(storage.statistics()[0].local_map_size, 2);
+  EXPECT_EQ(storage.statistics()[0].time_limit_ms, 700.0);
+  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "4");
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM sqlite_master WHERE name = 'nodes_location'"), "1");
   EXPECT_THROW(sqlite::createDatabaseAtVersion(folder.file("v0.db"), 0), LogicError);
   EXPECT_THROW(sqlite::createDatabaseAtVersion(path, 1), LogicError);  // not a new file
@@ -347,7 +351,7 @@ TEST(SqliteStorage, MigratesAVersion2DatabaseKeepingItsStatistics) {
       "INSERT INTO frame_statistics VALUES (1, 7, 0.5, 1, 0, 3, 0.25, 3, 0, 5, 1, 0, 400, "
       "390, 0, 0, 10.0, 2.0, 1.0, 0.5, 0.25, 0.0, 0.0, 14.0)");
   SqliteStorage storage(path);
-  EXPECT_EQ(storage.schemaVersion(), 3);
+  EXPECT_EQ(storage.schemaVersion(), 4);
   const std::vector<FrameStatistics> rows = storage.statistics();
   ASSERT_EQ(rows.size(), 1U);
   EXPECT_EQ(rows[0].frame_id, 7);
@@ -355,6 +359,28 @@ TEST(SqliteStorage, MigratesAVersion2DatabaseKeepingItsStatistics) {
   EXPECT_EQ(rows[0].total_ms, 14.0);
   EXPECT_EQ(rows[0].rejected_loop_closure_id, kInvalidNodeId);  // unknown before version 3
   EXPECT_EQ(rows[0].verification_ms, 0.0);
+  EXPECT_EQ(rows[0].local_map_size, 0);  // unknown before version 4
+  EXPECT_EQ(rows[0].time_limit_ms, 0.0);
+}
+
+TEST(SqliteStorage, MigratesAVersion3DatabaseKeepingItsStatistics) {
+  const engram::testing::TemporaryDirectory folder;
+  const std::string path = folder.file("v3.db");
+  sqlite::createDatabaseAtVersion(path, 3);
+  // A frame statistics row as a version-3 library wrote it (26 columns).
+  sqlite::executeSql(
+      path,
+      "INSERT INTO frame_statistics VALUES (1, 7, 0.5, 1, 0, 3, 0.25, 3, 0, 5, 1, 0, 400, "
+      "390, 0, 0, 10.0, 2.0, 1.0, 0.5, 0.25, 0.0, 0.0, 14.0, 2, 1.5)");
+  SqliteStorage storage(path);
+  EXPECT_EQ(storage.schemaVersion(), 4);
+  const std::vector<FrameStatistics> rows = storage.statistics();
+  ASSERT_EQ(rows.size(), 1U);
+  EXPECT_EQ(rows[0].rejected_loop_closure_id, 2);
+  EXPECT_EQ(rows[0].verification_ms, 1.5);
+  EXPECT_EQ(rows[0].total_ms, 14.0);
+  EXPECT_EQ(rows[0].local_map_size, 0);
+  EXPECT_EQ(rows[0].time_limit_ms, 0.0);
 }
 
 TEST(SqliteStorage, RefusesFilesThatAreNotEngramDatabases) {

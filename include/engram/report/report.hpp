@@ -21,7 +21,8 @@ class Storage;
 namespace engram::report {
 
 struct ENGRAM_EXPORT ReportOptions {
-  /// The time limit T drawn on the processing-time figure, ms (0: not drawn, >= 0).
+  /// The time limit T drawn on the processing-time figure, ms (>= 0; 0: T as the database
+  /// recorded it for each frame, drawn when not 0).
   double time_limit_ms = 0.0;
   /// The global optimisation that places the nodes (the paper's global map).
   graph::OptimizerOptions optimizer;
@@ -38,8 +39,8 @@ struct SessionSummary {
   MapId map_id = 0;
   std::size_t nodes = 0;     ///< Stored nodes of the session.
   std::size_t wm_nodes = 0;  ///< In the working memory (or STM) at the end.
-  /// Nodes in RAM (WM and STM) connected to the session's last node at the end of the run:
-  /// the local map it would be optimised in (0 when that node is in LTM).
+  /// The local map of the session's last frame: the nodes in RAM (WM and STM) joined to its
+  /// node (FrameStatistics::local_map_size; 0 for databases before schema version 4).
   std::size_t local_map_nodes = 0;
   std::size_t loop_closures_intra = 0;  ///< Loop-closure links within the session.
   std::size_t loop_closures_inter = 0;  ///< Loop-closure links to another session.
@@ -54,8 +55,10 @@ struct ReportSummary {
   std::size_t nodes = 0;
   std::size_t links = 0;
   std::size_t sessions = 0;
-  /// Sessions with a node in the graph component of the newest node (joined by loop closures).
+  /// Sessions with a node in the graph component of the newest node (joined by loop closures):
+  /// the global map. The others are drawn in graph_raw only.
   std::size_t connected_sessions = 0;
+  std::vector<MapId> unjoined_sessions;
   std::vector<SessionSummary> per_session;
   std::size_t loop_closures_intra = 0;
   std::size_t loop_closures_inter = 0;
@@ -75,13 +78,14 @@ struct ReportSummary {
 /// Writes the report of `storage` into `folder` (created; its files are overwritten):
 /// - time.png/.svg: processing time per frame against the frame index, T as a line;
 /// - memory.png/.svg: WM (and LTM) size per frame;
-/// - graph.png/.svg: the optimised graph from above, neighbour links blue, intra-session loop
-///   closures red, inter-session green, nodes coloured and marked per session;
-///   graph_raw.png/.svg: the same on the odometry poses (each session in its own frame);
+/// - graph.png/.svg: the global map (the nodes joined to the newest one, optimised) from
+///   above, neighbour links blue, intra-session loop closures red, inter-session green, nodes
+///   coloured and marked per session; graph_raw.png/.svg: every node on its odometry pose
+///   (each session in its own frame);
 /// - y_over_time.png/.svg: the y of every optimised node against its stamp, loop closures as
 ///   lines between the two nodes (the paper's loop-closure figure);
-/// - occupancy.png and occupancy.pgm/.yaml (map_server) when nodes carry laser scans;
-/// - cloud.ply when nodes carry depth (and options.write_cloud);
+/// - occupancy.png and occupancy.pgm/.yaml (map_server) of the global map's laser scans;
+/// - cloud.ply of the global map's depth (when options.write_cloud);
 /// - summary.md and summary.json.
 /// Throws InvalidOptionsError, IoError naming a file that cannot be written.
 ENGRAM_EXPORT ReportSummary writeReport(const storage::Storage& storage, const std::string& folder,

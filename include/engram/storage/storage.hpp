@@ -109,6 +109,11 @@ struct FrameStatistics {
   double posterior_ms = 0.0;
   double hypothesis_ms = 0.0;
   double verification_ms = 0.0;  ///< Schema version 3; 0 in older rows.
+  /// Nodes in RAM (WM and STM) connected to the frame's node through links: the local map
+  /// (schema version 4; 0 in older rows).
+  std::int64_t local_map_size = 0;
+  /// The time limit T in force for the frame, ms, 0 when none (schema version 4).
+  double time_limit_ms = 0.0;
   double retrieval_ms = 0.0;
   double transfer_ms = 0.0;
   double total_ms = 0.0;
