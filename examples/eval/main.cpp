@@ -4,6 +4,7 @@
 //                          [--gt-times F] [--est-times F] [--json]
 //   engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S] [--offset S]
 //                          [--gt-times F] [--est-times F] [--json]
+//   engram-eval kitti GT EST [--json]
 //   engram-eval relations REL EST [--max-difference S] [--json]
 //   engram-eval lcd GT_MATRIX MAP.db [--json]
 //
@@ -30,7 +31,9 @@
 #include <cstdlib>
 #include <exception>
 #include <fstream>
+#include <map>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -47,6 +50,7 @@ constexpr double kDegreesPerRadian = 180.0 / M_PI;
       "                              [--gt-times F] [--est-times F] [--json]\n"
       "       engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S]\n"
       "                              [--offset S] [--gt-times F] [--est-times F] [--json]\n"
+      "       engram-eval kitti GT EST [--json]\n"
       "       engram-eval relations REL EST [--max-difference S] [--json]\n"
       "       engram-eval lcd GT_MATRIX MAP.db [--json]\n",
       problem.c_str());
@@ -64,7 +68,25 @@ struct Arguments {
   engram::eval::DeltaUnit unit = engram::eval::DeltaUnit::kFrames;
   std::optional<std::string> gt_times, est_times;
   bool json = false;
+  std::vector<std::string> flags;  ///< as given, checked against the command
 };
+
+// The options each command reads; any other is refused rather than silently ignored.
+bool commandTakes(const std::string& command, const std::string& flag) {
+  static const std::map<std::string, std::set<std::string>> kFlags = {
+      {"ate",
+       {"--max-difference", "--offset", "--no-align", "--scale", "--gt-times", "--est-times",
+        "--json"}},
+      {"rpe",
+       {"--max-difference", "--offset", "--delta", "--unit", "--gt-times", "--est-times",
+        "--json"}},
+      {"kitti", {"--json"}},
+      {"relations", {"--max-difference", "--json"}},
+      {"lcd", {"--json"}},
+  };
+  const auto it = kFlags.find(command);
+  return it != kFlags.end() && it->second.count(flag) > 0;
+}
 
 double parseNumber(const std::string& flag, const char* text) {
   char* end = nullptr;
@@ -75,7 +97,7 @@ double parseNumber(const std::string& flag, const char* text) {
 }
 
 Arguments parse(int argc, char** argv) {
-  if (argc < 2) usage("missing command (ate, rpe, relations or lcd)");
+  if (argc < 2) usage("missing command (ate, rpe, kitti, relations or lcd)");
   Arguments arguments;
   arguments.command = argv[1];
   for (int i = 2; i < argc; ++i) {
@@ -84,6 +106,7 @@ Arguments parse(int argc, char** argv) {
       if (i + 1 >= argc) usage(flag + " expects a value");
       return argv[++i];
     };
+    if (!flag.empty() && flag[0] == '-') arguments.flags.push_back(flag);
     if (flag == "--max-difference") {
       arguments.max_difference = parseNumber(flag, value());
     } else if (flag == "--offset") {
@@ -116,6 +139,12 @@ Arguments parse(int argc, char** argv) {
     } else {
       arguments.inputs.push_back(flag);
     }
+  }
+  const std::set<std::string> commands = {"ate", "rpe", "kitti", "relations", "lcd"};
+  if (!commands.count(arguments.command))
+    usage("unknown command '" + arguments.command + "' (ate, rpe, kitti, relations or lcd)");
+  for (const std::string& flag : arguments.flags) {
+    if (!commandTakes(arguments.command, flag)) usage(arguments.command + " does not take " + flag);
   }
   if (arguments.inputs.size() != 2)
     usage(arguments.command + " takes two files, got " + std::to_string(arguments.inputs.size()));
@@ -156,16 +185,44 @@ engram::io::Trajectory laserPoses(const std::string& path) {
   options.skip_unknown_messages = true;
   const engram::io::CarmenLog log = engram::io::readCarmenLog(path, options);
   engram::io::Trajectory trajectory;
-  for (const auto& laser : log.lasers)
-    trajectory.push_back({laser.logger_stamp, laser.T_world_laser});
+  for (const auto& laser : log.lasers) {
+    // The front laser (FLASER, ROBOTLASER1): a rear laser has a pose of its own.
+    if (laser.source != engram::io::CarmenLaser::Source::kRearLaser)
+      trajectory.push_back({laser.logger_stamp, laser.T_world_laser});
+  }
   return trajectory;
+}
+
+bool isKitti(const std::string& path) {
+  return !isCarmenLog(path) && fieldsOnFirstLine(path) == 12;
 }
 
 engram::io::Trajectory readTrajectory(const std::string& path,
                                       const std::optional<std::string>& times) {
   if (isCarmenLog(path)) return laserPoses(path);
-  if (fieldsOnFirstLine(path) == 12) return engram::io::readKittiTrajectory(path, times);
+  if (isKitti(path)) return engram::io::readKittiTrajectory(path, times);
   return engram::io::readTumTrajectory(path);
+}
+
+// Ground truth and estimate for ate / rpe. A KITTI file without times is stamped by line
+// number: it may only be compared with another such file, or take the other's times file when
+// the other is KITTI too (KITTI's times.txt holds for every file of a sequence).
+std::pair<engram::io::Trajectory, engram::io::Trajectory> readPair(const Arguments& arguments) {
+  const std::string& gt = arguments.inputs[0];
+  const std::string& est = arguments.inputs[1];
+  std::optional<std::string> gt_times = arguments.gt_times, est_times = arguments.est_times;
+  const bool gt_kitti = isKitti(gt), est_kitti = isKitti(est);
+  if (gt_kitti && est_kitti) {
+    if (!gt_times) gt_times = est_times;
+    if (!est_times) est_times = gt_times;
+  }
+  const bool gt_indexed = gt_kitti && !gt_times, est_indexed = est_kitti && !est_times;
+  if (gt_indexed != est_indexed) {
+    throw engram::DataError((gt_indexed ? gt : est) +
+                            " is a KITTI file stamped by line number and the other has times: "
+                            "give it a times file (--gt-times / --est-times)");
+  }
+  return {readTrajectory(gt, gt_times), readTrajectory(est, est_times)};
 }
 
 engram::io::AssociationOptions association(const Arguments& arguments) {
@@ -196,8 +253,7 @@ void ate(const Arguments& arguments) {
   options.association = association(arguments);
   options.align = arguments.align;
   options.with_scale = arguments.scale;
-  const auto truth = readTrajectory(arguments.inputs[0], arguments.gt_times);
-  const auto estimate = readTrajectory(arguments.inputs[1], arguments.est_times);
+  const auto [truth, estimate] = readPair(arguments);
   const engram::eval::AteResult result =
       engram::eval::absoluteTrajectoryError(truth, estimate, options);
   if (arguments.json) {
@@ -216,22 +272,36 @@ void rpe(const Arguments& arguments) {
   options.association = association(arguments);
   options.delta = arguments.delta;
   options.unit = arguments.unit;
-  const engram::eval::RpeResult result = engram::eval::relativePoseError(
-      readTrajectory(arguments.inputs[0], arguments.gt_times),
-      readTrajectory(arguments.inputs[1], arguments.est_times), options);
+  const auto [truth, estimate] = readPair(arguments);
+  const engram::eval::RpeResult result = engram::eval::relativePoseError(truth, estimate, options);
   if (arguments.json) {
     std::printf("{\"pairs\": %zu, \"translation_m\": %s, \"rotation_rad\": %s}\n", result.pairs,
                 jsonStatistics(result.translation).c_str(),
                 jsonStatistics(result.rotation).c_str());
     return;
   }
-  std::printf("%zu associated poses, %zu pairs %g %s apart\n", result.pairs,
+  std::printf("%zu estimated poses with ground truth, %zu pairs %g %s apart\n", result.pairs,
               result.translation.count, arguments.delta,
               arguments.unit == engram::eval::DeltaUnit::kFrames    ? "frames"
               : arguments.unit == engram::eval::DeltaUnit::kSeconds ? "s"
                                                                     : "m");
   printStatistics("translation", result.translation, 1.0, "m");
   printStatistics("rotation", result.rotation, kDegreesPerRadian, "deg");
+}
+
+void kitti(const Arguments& arguments) {
+  const engram::eval::KittiOdometryError result =
+      engram::eval::kittiOdometryError(engram::io::readKittiTrajectory(arguments.inputs[0]),
+                                       engram::io::readKittiTrajectory(arguments.inputs[1]));
+  if (arguments.json) {
+    std::printf(
+        "{\"segments\": %zu, \"translation_percent\": %.9g, \"rotation_deg_per_m\": %.9g}\n",
+        result.segments, result.translation_percent, result.rotation_deg_per_m);
+    return;
+  }
+  std::printf("%zu segments of 100 to 800 m\n", result.segments);
+  std::printf("translation error %.4f %%, rotation error %.6f deg/m\n", result.translation_percent,
+              result.rotation_deg_per_m);
 }
 
 void relations(const Arguments& arguments) {
@@ -241,8 +311,21 @@ void relations(const Arguments& arguments) {
                              : engram::io::readRelations(reference);
   engram::eval::RelationsOptions options;
   if (arguments.max_difference) options.max_difference = *arguments.max_difference;
-  const engram::eval::RelationsResult result = engram::eval::evaluateRelations(
-      relations, readTrajectory(arguments.inputs[1], std::nullopt), options);
+  const engram::io::Trajectory estimate = readTrajectory(arguments.inputs[1], std::nullopt);
+  engram::eval::RelationsResult result;
+  try {
+    result = engram::eval::evaluateRelations(relations, estimate, options);
+  } catch (const engram::DataError& error) {
+    // Say where the two clocks are: a reference written with other stamps (e.g. "1.13486e+09",
+    // too few digits) cannot match.
+    char ranges[256] = "";
+    if (!relations.empty() && !estimate.empty()) {
+      std::snprintf(ranges, sizeof ranges, "; %s has stamps %.6f to %.6f, %s %.6f to %.6f",
+                    reference.c_str(), relations.front().first_stamp, relations.back().second_stamp,
+                    arguments.inputs[1].c_str(), estimate.front().stamp, estimate.back().stamp);
+    }
+    throw engram::DataError(std::string(error.what()) + ranges);
+  }
   if (arguments.json) {
     std::printf(
         "{\"relations\": %zu, \"evaluated\": %zu, \"translation_m\": %s, \"rotation_rad\": %s, "
@@ -315,12 +398,14 @@ int main(int argc, char** argv) {
       ate(arguments);
     } else if (arguments.command == "rpe") {
       rpe(arguments);
+    } else if (arguments.command == "kitti") {
+      kitti(arguments);
     } else if (arguments.command == "relations") {
       relations(arguments);
     } else if (arguments.command == "lcd") {
       lcd(arguments);
     } else {
-      usage("unknown command '" + arguments.command + "' (ate, rpe, relations or lcd)");
+      usage("unknown command '" + arguments.command + "' (ate, rpe, kitti, relations or lcd)");
     }
   } catch (const std::exception& error) {
     std::fprintf(stderr, "engram-eval: %s\n", error.what());

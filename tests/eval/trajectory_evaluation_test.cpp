@@ -176,8 +176,8 @@ TEST(RelativePoseError, MeasuresEachStepsError) {
   }
   two.delta = 0.2;
   EXPECT_EQ(relativePoseError(truth, estimate, two).translation.count, 9u);
-  EXPECT_NEAR(relativePoseError(truth, estimate, two).translation.mean,
-              error.translation().norm(), 1e-12);
+  EXPECT_NEAR(relativePoseError(truth, estimate, two).translation.mean, error.translation().norm(),
+              1e-12);
   two.delta = 2.0;
   two.unit = DeltaUnit::kMetres;  // along the ground truth, 1 m per frame
   EXPECT_NEAR(relativePoseError(truth, estimate, two).translation.mean, error.translation().norm(),
@@ -197,6 +197,58 @@ TEST(RelativePoseError, IsInvariantToMovingEitherTrajectory) {
   EXPECT_THROW(relativePoseError(truth, estimate, far), DataError);
   far.delta = -1.0;
   EXPECT_THROW(relativePoseError(truth, estimate, far), InvalidOptionsError);
+}
+
+TEST(RelativePoseError, NeverPairsAcrossAGapInTheGroundTruth) {
+  // The ground truth misses stamps 4 to 6: the estimate's pairs (3, 4) ... (6, 7) have an end
+  // without ground truth and are dropped, rather than pairing 3 with 7 as "one frame".
+  io::Trajectory truth, estimate;
+  straightWithDrift(truth, estimate);
+  io::Trajectory gappy;
+  for (const auto& pose : truth) {
+    if (pose.stamp < 3.5 || pose.stamp > 6.5) gappy.push_back(pose);
+  }
+  const RpeResult result = relativePoseError(gappy, estimate);
+  EXPECT_EQ(result.pairs, 8u) << "estimated poses with ground truth";
+  EXPECT_EQ(result.translation.count, 6u) << "(0,1) (1,2) (2,3) (7,8) (8,9) (9,10)";
+  EXPECT_NEAR(result.translation.max, 0.1, 1e-12) << "each pair one step long";
+}
+
+TEST(KittiOdometryError, IsTheDevkitAverageOverSegments) {
+  // 1000 m straight at 1 m per frame; the estimate measures every metre 1 % long and turns
+  // 0.001 rad per metre: every segment has t/len = 1 % to first order, angle/len = 0.001.
+  io::Trajectory truth, estimate;
+  Transform estimated = Transform::Identity();
+  for (int k = 0; k <= 1000; ++k) {
+    truth.push_back({static_cast<double>(k), makePlanarTransform(k, 0.0, 0.0)});
+    estimate.push_back({static_cast<double>(k), estimated});
+    estimated = estimated * makePlanarTransform(1.01, 0.0, 0.0);
+  }
+  const KittiOdometryError scale = kittiOdometryError(truth, estimate);
+  // Segments start every 10th frame; a segment of L m needs L + 1 frames after its start.
+  std::size_t expected_segments = 0;
+  for (int first = 0; first <= 1000; first += 10) {
+    for (int length = 100; length <= 800; length += 100) expected_segments += first + length < 1000;
+  }
+  EXPECT_EQ(scale.segments, expected_segments);
+  EXPECT_NEAR(scale.rotation_deg_per_m, 0.0, 1e-9);
+  EXPECT_GT(scale.translation_percent, 0.99);
+  EXPECT_LT(scale.translation_percent, 1.02);  // the segment ends 1 m past its length
+
+  io::Trajectory turning;
+  estimated = Transform::Identity();
+  for (int k = 0; k <= 1000; ++k) {
+    turning.push_back({static_cast<double>(k), estimated});
+    estimated = estimated * makePlanarTransform(1.0, 0.0, 0.001);
+  }
+  const KittiOdometryError turn = kittiOdometryError(truth, turning);
+  EXPECT_NEAR(turn.rotation_deg_per_m, 0.001 * 180.0 / M_PI, 0.0001 * 180.0 / M_PI);
+  turning.pop_back();
+  EXPECT_THROW(kittiOdometryError(truth, turning), DataError);
+  EXPECT_THROW(kittiOdometryError({truth.begin(), truth.begin() + 50},
+                                  {turning.begin(), turning.begin() + 50}),
+               DataError)
+      << "49 m: no 100 m segment";
 }
 
 }  // namespace

@@ -25,9 +25,9 @@ ENGRAM_EXPORT std::vector<Relation> consecutiveRelations(const io::Trajectory& r
 struct ENGRAM_EXPORT RelationsOptions {
   /// Largest difference between a relation's stamp and the estimate's nearest pose used for
   /// it, seconds (> 0). Relations and estimate come from the same log, but the corrected logs
-  /// of the benchmark print stamps with 6 significant digits: 0.05 s resolution after 1000 s.
-  /// Their laser scans are 0.2 s apart (intel) or more than 0.04 s (fr079), so the nearest
-  /// pose is still the right one.
+  /// of the benchmark print stamps with 6 significant digits (0.01 s resolution from 1000 s to
+  /// 10000 s). Their laser scans are 0.2 s apart (intel) or more than 0.04 s (fr079), so the
+  /// nearest pose is still the right one.
   double max_difference = 0.05;
 
   std::optional<std::string> validate() const;

@@ -82,8 +82,8 @@ ENGRAM_EXPORT AteResult absoluteTrajectoryError(const io::Trajectory& ground_tru
 enum class DeltaUnit {
   kFrames,   ///< associated poses
   kSeconds,  ///< time between the estimate's stamps
-  kMetres,   ///< distance travelled along the ground truth (KITTI's choice: not biased by the
-             ///< estimate's own scale error)
+  kMetres,   ///< distance travelled along the ground truth (not biased by the estimate's own
+             ///< scale error); kittiOdometryError is KITTI's averaged metric
 };
 
 struct ENGRAM_EXPORT RpeOptions {
@@ -95,18 +95,34 @@ struct ENGRAM_EXPORT RpeOptions {
 };
 
 struct RpeResult {
-  std::size_t pairs = 0;        ///< Associated poses.
+  std::size_t pairs = 0;        ///< Estimated poses with a ground-truth pose within reach.
   ErrorStatistics translation;  ///< metres
   ErrorStatistics rotation;     ///< radians
 };
 
-/// Relative pose error (Sturm et al. 2012; Geiger et al. 2012 with metres): over the associated
-/// poses in stamp order, every pose k with the first later pose l at least `delta` away gives
-/// E = (G_k^-1 G_l)^-1 (P_k^-1 P_l); its translation norm and rotation angle are the errors.
-/// No alignment is needed: the error is invariant to a rigid motion of either trajectory.
-/// Throws InvalidOptionsError for invalid options, DataError when no pair is far enough apart.
+/// Relative pose error (Sturm et al. 2012, as TUM's evaluate_rpe.py): each estimated pose k
+/// (in stamp order) takes the ground-truth pose nearest to its stamp + offset, if within
+/// max_difference; the first later estimated pose l at least `delta` away (in the estimate's
+/// frames or seconds, or in metres along the ground truth) closes the pair, which is dropped
+/// when l has no ground truth (gaps in the ground truth never make longer pairs). The error
+/// E = (G_k^-1 G_l)^-1 (P_k^-1 P_l) gives its translation norm and rotation angle. No alignment
+/// is needed: the error is invariant to a rigid motion of either trajectory. Throws
+/// InvalidOptionsError for invalid options, DataError when no pair is found.
 ENGRAM_EXPORT RpeResult relativePoseError(const io::Trajectory& ground_truth,
                                           const io::Trajectory& estimate,
                                           const RpeOptions& options = {});
+
+/// KITTI's odometry metric (Geiger et al., CVPR 2012; the devkit's evaluate_odometry.cpp).
+struct KittiOdometryError {
+  std::size_t segments = 0;          ///< (first frame, length) pairs averaged.
+  double translation_percent = 0.0;  ///< mean |t(E)| / length, percent
+  double rotation_deg_per_m = 0.0;   ///< mean angle(E) / length, degrees per metre
+};
+
+/// The devkit's averages over segments of 100, 200, ..., 800 m along the ground truth, starting
+/// at every 10th frame, with E = (P_f^-1 P_l)^-1 (G_f^-1 G_l). The poses are paired by index, as
+/// in KITTI's files. Throws DataError when the sizes differ or no segment fits.
+ENGRAM_EXPORT KittiOdometryError kittiOdometryError(const io::Trajectory& ground_truth,
+                                                    const io::Trajectory& estimate);
 
 }  // namespace engram::eval
