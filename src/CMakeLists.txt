@@ -78,6 +78,7 @@ target_sources(engram PRIVATE
   report/summary_format.cpp
   # facade
   rtabmap/options_io.cpp
+  rtabmap/local_map.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"

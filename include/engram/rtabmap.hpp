@@ -48,6 +48,7 @@ struct StageTimes {
   double posterior_ms = 0.0;     ///< Bayes filter update.
   double hypothesis_ms = 0.0;    ///< Hypothesis selection (Bayes filter thresholds).
   double verification_ms = 0.0;  ///< Geometric verification of the hypothesis (registration).
+  double optimization_ms = 0.0;  ///< The local map placed and, on a loop closure, optimised.
   double retrieval_ms = 0.0;     ///< Nodes brought back from LTM around the hypothesis.
   double transfer_ms = 0.0;      ///< Nodes moved from WM to LTM.
   double storage_ms = 0.0;       ///< The frame's batch written to (or queued for) the LTM.
@@ -64,7 +65,8 @@ struct ProcessResult {
   NodeId node_id = kInvalidNodeId;
   /// Id of the accepted loop-closure node, kInvalidNodeId when none.
   NodeId loop_closure_id = kInvalidNodeId;
-  /// The accepted loop closure's T_node_loop and its registration (inliers, information);
+  /// The loop-closure candidate's registration, T_node_loop with inliers and information, when
+  /// it succeeded: the accepted loop closure's, or the one the local map's graph rejected;
   /// absent in appearance-only mode (neither node has depth: no metric transform).
   std::optional<registration::RegistrationResult> loop_closure_registration;
   /// A hypothesis that passed the Bayes filter but whose registration failed: no link was
@@ -90,6 +92,12 @@ struct ProcessResult {
   std::vector<NodeId> transferred;
   /// Visual words (keypoints) of the frame.
   std::size_t words = 0;
+  /// With odometry: T_map_robot of the frame's node in the optimised local map (the map frame
+  /// of a session is its odometry frame until a loop closure joins it to another), and the
+  /// correction T_map_odom = pose * T_odom_robot^-1 to apply to the odometry. Absent (and the
+  /// identity) in appearance-only mode.
+  std::optional<Transform> pose;
+  Transform map_to_odometry = Transform::Identity();
   StageTimes times;
 };
 

@@ -115,15 +115,27 @@ OptimizationResult PoseGraphOptimizer::optimize(const PoseGraph& graph, NodeId r
     result = std::move(refined);
   }
 
-  if (options_.rejection_sigmas > 0.0) {
-    for (std::size_t index : new_links) {
-      const Link& link = graph.links[index];
+  // The rejection of the notes (and of RTAB-Map's RGBD/OptimizeMaxError): the new links beyond
+  // k sigma after optimising go. When none is, but another link of the optimised graph is, the
+  // new links made the graph inconsistent all the same: a wrong loop closure with a tight
+  // information passes its own test by bending the odometry around it. Then they all go.
+  if (options_.rejection_sigmas > 0.0 && !new_links.empty()) {
+    const auto sigmas = [&](const Link& link) {
       const auto from = result.poses.find(link.from);
       const auto to = result.poses.find(link.to);
-      if (from == result.poses.end() || to == result.poses.end()) continue;
-      if (linkErrorInSigmas(graph.dimension, from->second, to->second, link) >
-          options_.rejection_sigmas) {
+      if (from == result.poses.end() || to == result.poses.end()) return 0.0;
+      return linkErrorInSigmas(graph.dimension, from->second, to->second, link);
+    };
+    for (std::size_t index : new_links) {
+      if (sigmas(graph.links[index]) > options_.rejection_sigmas)
         result.rejected_links.push_back(index);
+    }
+    if (result.rejected_links.empty()) {
+      for (const Link& link : graph.links) {
+        if (sigmas(link) > options_.rejection_sigmas) {
+          result.rejected_links = new_links;
+          break;
+        }
       }
     }
   }

@@ -423,10 +423,15 @@ RegistrationResult finish(const Pose2d& pose, const Pose2d& guess, const IcpOpti
   // Point-to-point residuals are 2D: their variance per axis is half the mean squared norm.
   const double variance = squared_sum / (point_to_line ? count : 2.0 * count);
   result.inlier_rmse = std::sqrt(squared_sum / count);
-  // Notes section 5: information from the inlier residuals, J^T J / variance on the three
-  // planar degrees of freedom, so that a weakly constrained direction says so; z, roll and
-  // pitch are fixed by the plane.
-  const Eigen::Matrix3d planar = hessian / std::max(variance, kResidualVarianceFloor);
+  // Notes section 5: information from the inlier residual variance, with the shape of J^T J
+  // on the three planar degrees of freedom, so that a weakly constrained direction says so; z,
+  // roll and pitch are fixed by the plane. J^T J is averaged over the pairs: the residuals of
+  // neighbouring beams are not independent (a wall's rounding, its correspondences), so the
+  // Gauss-Newton sigma^2 (J^T J)^-1 of N independent residuals claims sqrt(N) times too much
+  // (on simulated corridors 1 mm against errors of 1-2 cm). The result is the information of
+  // one residual, as the reference implementation's 1 / variance.
+  const Eigen::Matrix3d planar =
+      hessian / (count * std::max(variance, kResidualVarianceFloor));
   Matrix6d left = Matrix6d::Identity() * kPlanarInformation;
   const std::array<int, 3> index = {0, 1, 5};  // x, y, yaw in (x, y, z, rx, ry, rz)
   for (int r = 0; r < 3; ++r) {

@@ -272,9 +272,12 @@ RegistrationResult registerPnp(const VisualFrame& from, const VisualFrame& to,
   // Pixels: the reprojection residuals of the inliers, per image axis.
   const double variance = refined.squared_sum / (2.0 * refined.used);
   result.inlier_rmse = std::sqrt(2.0 * variance);
-  // Gauss-Newton covariance: sigma^2 (J^T J)^-1, for a right perturbation of T_from_to.
-  // A floor of (0.1 px)^2 keeps exact synthetic data from claiming infinite certainty.
-  result.information = refined.hessian / std::max(variance, 1e-2);
+  // The shape of the Gauss-Newton information J^T J / sigma^2, for a right perturbation of
+  // T_from_to, averaged over the residuals: neighbouring keypoints' errors are correlated, so
+  // the information of N independent residuals would be overconfident (see icp_2d.cpp). A floor
+  // of (0.1 px)^2 keeps exact synthetic data from claiming infinite certainty.
+  result.information =
+      refined.hessian / (static_cast<double>(refined.used) * std::max(variance, 1e-2));
   return result;
 }
 

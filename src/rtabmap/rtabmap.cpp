@@ -10,6 +10,7 @@
 #include "engram/core/options.hpp"
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
+#include "local_map.hpp"
 
 namespace engram {
 namespace {
@@ -64,8 +65,10 @@ struct Rtabmap::Impl {
   std::map<NodeId, double> computeLikelihood(NodeId query, ProcessResult& result) const;
   bool updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result);
   NodeId selectLoopHypothesis(NodeId query, bool detected, ProcessResult& result);
-  void verifyLoopClosure(const SensorData& data, const memory::UpdateResult& update,
-                         NodeId candidate, ProcessResult& result);
+  std::optional<Link> verifyLoopClosure(const SensorData& data, const memory::UpdateResult& update,
+                                        NodeId candidate, ProcessResult& result);
+  void optimizeLocalMap(const memory::UpdateResult& update, const std::optional<Link>& loop,
+                        NodeId candidate, const SensorData& data, ProcessResult& result);
   registration::NodeGeometry geometryOf(NodeId id, const SensorData& data,
                                         const memory::UpdateResult& update) const;
   void retrieveFromLongTermMemory(ProcessResult& result);
@@ -79,6 +82,7 @@ struct Rtabmap::Impl {
   memory::Memory memory;
   loop::BayesFilter filter;
   std::unique_ptr<graph::Optimizer> optimizer;
+  LocalMap local_map;
   std::size_t frames_processed = 0;
   std::int64_t frame_index = 0;  // over the whole database, for the statistics
   double previous_hypothesis_value = 0.0;
@@ -207,10 +211,13 @@ registration::NodeGeometry Rtabmap::Impl::geometryOf(NodeId id, const SensorData
 
 // Notes section 5: a candidate becomes a link only when the two nodes' geometry agrees. When
 // neither node has depth and neither has odometry, the link is appearance-only (no metric
-// transform); with odometry such a candidate is rejected.
-void Rtabmap::Impl::verifyLoopClosure(const SensorData& data, const memory::UpdateResult& update,
-                                      NodeId candidate, ProcessResult& result) {
+// transform); with odometry such a candidate is rejected. Returns the verified link, which the
+// local map then checks (optimizeLocalMap).
+std::optional<Link> Rtabmap::Impl::verifyLoopClosure(const SensorData& data,
+                                                     const memory::UpdateResult& update,
+                                                     NodeId candidate, ProcessResult& result) {
   const Stopwatch stopwatch;
+  std::optional<Link> verified;
   if (candidate != kInvalidNodeId) {
     Link link;
     link.from = update.node_id;
@@ -240,12 +247,35 @@ void Rtabmap::Impl::verifyLoopClosure(const SensorData& data, const memory::Upda
       result.rejection_reason = "neither node has depth: the loop closure cannot be verified";
     }
     if (!accepted) result.rejected_loop_closure_id = candidate;
-    if (accepted) {
-      memory.addLoopClosure(link);
-      result.loop_closure_id = candidate;
-    }
+    if (accepted) verified = link;
   }
   result.times.verification_ms = stopwatch.elapsedMs();
+  return verified;
+}
+
+// Notes section 6: the local map (RAM nodes joined to the newest node) is optimised rooted at
+// the newest node when a loop closure comes; one the optimised graph contradicts (error above
+// k sigma) is rejected and the poses stay. Appearance-only mode has no poses: a verified link
+// is kept as it is.
+void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
+                                     const std::optional<Link>& loop, NodeId candidate,
+                                     const SensorData& data, ProcessResult& result) {
+  const Stopwatch stopwatch;
+  const GraphDimension dimension =
+      options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
+  const LocalMapUpdate placed =
+      local_map.update(memory, update.node_id, loop, *optimizer, dimension);
+  if (loop && placed.loop_closure_rejected) {
+    result.rejected_loop_closure_id = candidate;
+    result.rejection_reason = placed.rejection_reason;
+  } else if (loop) {
+    memory.addLoopClosure(*loop);
+    result.loop_closure_id = candidate;
+  }
+  result.pose = placed.pose;
+  if (placed.pose && data.odometry)
+    result.map_to_odometry = *placed.pose * data.odometry->T_odom_robot.inverse();
+  result.times.optimization_ms = stopwatch.elapsedMs();
 }
 
 // Notes section 2: the places around the highest hypothesis come back from LTM, so that the
@@ -358,7 +388,8 @@ ProcessResult Rtabmap::process(const SensorData& data) {
   const std::map<NodeId, double> likelihood = system.computeLikelihood(update.node_id, result);
   const bool detected = system.updatePosterior(likelihood, result);
   const NodeId candidate = system.selectLoopHypothesis(update.node_id, detected, result);
-  system.verifyLoopClosure(data, update, candidate, result);
+  const std::optional<Link> loop = system.verifyLoopClosure(data, update, candidate, result);
+  system.optimizeLocalMap(update, loop, candidate, data, result);
   system.retrieveFromLongTermMemory(result);
   system.transferToLongTermMemory(stopwatch.elapsedMs(), result);
   system.saveFrame(data, stopwatch.elapsedMs(), result);

@@ -235,5 +235,31 @@ TEST(PoseGraphOptimizer, ToroThenLevenbergMarquardtReachesTheBestKnownOptimumOnR
   }
 }
 
+TEST(PoseGraphOptimizer, RejectsATightLoopClosureThatBendsTheOdometry) {
+  // Ten nodes 1 m apart, odometry links of 1 cm, and a loop closure that says the ends are
+  // 10 m apart instead of 9, with 0.1 mm of claimed precision. The optimum honours it almost
+  // exactly (its own error is 0.1 sigma) and pushes 11 cm into every odometry link (11 sigma):
+  // the new link made the graph inconsistent and is rejected all the same.
+  for (const GraphDimension dimension : {GraphDimension::k2D, GraphDimension::k3D}) {
+    PoseGraph graph;
+    graph.dimension = dimension;
+    std::vector<Transform> truth;
+    for (int k = 0; k < 10; ++k) {
+      truth.push_back(makePlanarTransform(k, 0.0, 0.0));
+      graph.poses[k + 1] = truth.back();
+    }
+    for (NodeId k = 1; k < 10; ++k)
+      graph.links.push_back(testing::exactLink(k, k + 1, truth[static_cast<std::size_t>(k - 1)],
+                                               truth[static_cast<std::size_t>(k)], 1e4));
+    Link loop = testing::exactLink(10, 1, truth[9], truth[0], 1e8, LinkKind::kGlobalLoopClosure);
+    loop.transform = makePlanarTransform(-10.0, 0.0, 0.0);
+    graph.links.push_back(loop);
+    const OptimizationResult result = PoseGraphOptimizer().optimize(graph, 10, {9});
+    EXPECT_EQ(result.rejected_links, std::vector<std::size_t>{9});
+    for (const auto& [id, pose] : graph.poses)
+      EXPECT_TRUE(result.poses.at(id).isApprox(pose)) << "previous poses kept: " << id;
+  }
+}
+
 }  // namespace
 }  // namespace engram::graph

@@ -185,18 +185,20 @@ TEST_P(RegisterScans2dMetric, RecoversTheTransformBetweenTwoNoisyScans) {
   // The residuals reflect the 1 cm range noise, and the information matrix follows them.
   EXPECT_GT(result.inlier_rmse, 0.002);
   EXPECT_LT(result.inlier_rmse, 0.03);
-  // Information J^T J / variance: symmetric, positive definite, the plane fixed, and the
-  // standard deviation of x that of an average over the pairs, sigma / sqrt(n) up to the
-  // geometry (about half the walls constrain x).
+  // Information: the residual variance with the shape of J^T J averaged over the pairs,
+  // symmetric, positive definite, the plane fixed, and the standard deviation of x that of one
+  // residual up to the geometry (about half the walls constrain x) -- not the sigma / sqrt(n)
+  // of n independent residuals, which the translation error above (1-2 cm) would belie.
   EXPECT_TRUE(result.information.isApprox(result.information.transpose(), 1e-12));
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(result.information).eigenvalues().minCoeff(),
             0.0);
   EXPECT_DOUBLE_EQ(result.information(2, 2), 1e6);
   const Matrix6d covariance = result.information.inverse();
   const double sigma_x = std::sqrt(covariance(0, 0));
-  const double average = result.inlier_rmse / std::sqrt(static_cast<double>(result.inliers));
-  EXPECT_GT(sigma_x, 0.5 * average);
-  EXPECT_LT(sigma_x, 5.0 * average);
+  EXPECT_GT(sigma_x, 0.5 * result.inlier_rmse);
+  EXPECT_LT(sigma_x, 5.0 * result.inlier_rmse);
+  EXPECT_GT(3.0 * sigma_x, translationError(result.transform, kTruth))
+      << "the error is within 3 sigma";
 }
 
 // Two parallel walls 2 m apart and 40 m long, sampled every `spacing` metres from `offset`.

@@ -42,8 +42,10 @@ struct ENGRAM_EXPORT OptimizerOptions {
   /// cost 10x more time for the same optimum.
   int toro_iterations_before_refinement = 10;
   GaussNewtonOptions gauss_newton;
-  /// After optimising, a new link whose error exceeds this many standard deviations on any of
-  /// its axes is rejected (>= 0, 0 disables; default 3, the notes' value).
+  /// After optimising with new links, the new links whose error exceeds this many standard
+  /// deviations on one of their axes are rejected; when none does but another link of the
+  /// optimised graph does, all the new links are (they bent the graph out of shape). >= 0, 0
+  /// disables; default 3, the notes' value (RTAB-Map's RGBD/OptimizeMaxError).
   double rejection_sigmas = 3.0;
 
   std::optional<std::string> validate() const;

@@ -1,0 +1,49 @@
+// The local map of online SLAM (notes section 6): the nodes in RAM joined to the newest node,
+// their optimised poses, and the graph check of a new loop closure. Private to Rtabmap.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+
+#include "engram/core/link.hpp"
+#include "engram/core/pose_graph.hpp"
+#include "engram/graph/optimizer.hpp"
+#include "engram/memory/memory.hpp"
+
+namespace engram {
+
+/// What placing one frame's node did.
+struct LocalMapUpdate {
+  /// T_map_robot of the node; absent without odometry (appearance-only mode).
+  std::optional<Transform> pose;
+  /// The loop closure given was contradicted by the optimised graph (error > k sigma).
+  bool loop_closure_rejected = false;
+  std::string rejection_reason;
+  std::size_t nodes = 0;  ///< Of the local map (with the loop closure's side when accepted).
+  bool optimized = false;
+};
+
+class LocalMap {
+ public:
+  /// Places `node` (the frame's node, in RAM, with an odometry pose) in the map. Without a loop
+  /// closure its pose is predicted from its neighbour's (a new leaf leaves the optimum as it
+  /// was). With `loop_closure` (from `node` to a WM node, verified geometrically), the local map
+  /// and the loop closure's side of the graph are optimised by `optimizer`, rooted at `node`
+  /// (the notes' root: the newest node), with the loop closure as the new link: when the
+  /// optimizer rejects it, the poses stay as they were. When the loop closure joins a part of
+  /// the graph that was not connected to `node` (another session), that part is first moved
+  /// rigidly onto the loop closure: each session has its own odometry frame.
+  LocalMapUpdate update(const memory::Memory& memory, NodeId node,
+                        const std::optional<Link>& loop_closure, const graph::Optimizer& optimizer,
+                        GraphDimension dimension);
+
+  /// Optimised T_map_node of the nodes placed so far that are still in RAM.
+  const std::map<NodeId, Transform>& poses() const { return poses_; }
+
+ private:
+  std::map<NodeId, Transform> poses_;
+};
+
+}  // namespace engram

@@ -1,0 +1,196 @@
+// The local map of online SLAM: poses predicted from the odometry, a consistent loop closure
+// optimised into the map, a contradicting one rejected with the poses kept, and a loop closure
+// to another session moving that session onto it.
+#include "local_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace engram {
+namespace {
+
+// A robot driving a 5 m square, 1 m per frame (20 nodes), its odometry turning 0.3 degrees too
+// few at each corner; each frame with its own random words so that no frame merges.
+class SquareDrive {
+ public:
+  SquareDrive() : memory_(memoryOptions(), dictionaryOptions(), 40) {}
+
+  // Drives `count` more frames; returns the last node.
+  NodeId drive(int count) {
+    NodeId last = kInvalidNodeId;
+    for (int k = 0; k < count; ++k) {
+      const int step = steps_++;
+      if (step > 0) {
+        const bool corner = step % 5 == 0;
+        truth_ = truth_ * makePlanarTransform(1.0, 0.0, corner ? M_PI / 2 : 0.0);
+        odometry_ = odometry_ * makePlanarTransform(1.0, 0.0, corner ? M_PI / 2 - 0.005 : 0.0);
+      }
+      SensorData data;
+      data.id = ++frame_;
+      data.stamp = static_cast<double>(frame_);
+      data.odometry = Odometry{odometry_, Matrix6d::Identity() * 1e-4};  // 1 cm, 0.01 rad
+      last = memory_.update(data, features()).node_id;
+      truths_[last] = truth_;
+    }
+    return last;
+  }
+
+  // The odometry is reset (a new session) and the robot is put at `start` (true pose).
+  void newSession(const Transform& start) {
+    odometry_ = Transform::Identity();
+    truth_ = start;
+    steps_ = 0;
+  }
+
+  // A loop closure from `from` to `to` as an exact registration would measure it (1 cm).
+  Link loopClosure(NodeId from, NodeId to, const Transform& error = Transform::Identity()) const {
+    Link link;
+    link.from = from;
+    link.to = to;
+    link.kind = LinkKind::kGlobalLoopClosure;
+    link.transform = truths_.at(from).inverse() * truths_.at(to) * error;
+    link.information = Matrix6d::Identity() * 1e4;
+    return link;
+  }
+
+  memory::Memory& memory() { return memory_; }
+  const Transform& truthOf(NodeId id) const { return truths_.at(id); }
+
+ private:
+  static memory::MemoryOptions memoryOptions() {
+    memory::MemoryOptions options;
+    options.stm_size = 2;
+    return options;
+  }
+  static dictionary::DictionaryOptions dictionaryOptions() {
+    dictionary::DictionaryOptions options;
+    options.strategy = dictionary::NearestNeighborStrategy::kBruteForce;
+    return options;
+  }
+  features::ImageFeatures features() {
+    features::ImageFeatures features;
+    std::uniform_int_distribution<int> byte(0, 255);
+    features.descriptors = cv::Mat(40, 32, CV_8UC1);
+    for (int r = 0; r < 40; ++r) {
+      for (int c = 0; c < 32; ++c)
+        features.descriptors.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(byte(random_));
+      features.keypoints.emplace_back(cv::Point2f(static_cast<float>(r), 0.0F), 31.0F);
+    }
+    return features;
+  }
+
+  memory::Memory memory_;
+  std::mt19937 random_{5};
+  Transform truth_ = Transform::Identity();
+  Transform odometry_ = Transform::Identity();
+  std::map<NodeId, Transform> truths_;
+  int steps_ = 0;
+  std::int64_t frame_ = 0;
+};
+
+const graph::PoseGraphOptimizer kOptimizer;
+
+double distance(const Transform& a, const Transform& b) {
+  return (a.translation() - b.translation()).norm();
+}
+
+TEST(LocalMap, PlacesNodesByTheirOdometryUntilALoopClosure) {
+  SquareDrive drive;
+  LocalMap map;
+  for (int k = 0; k < 20; ++k) {
+    const NodeId node = drive.drive(1);
+    const LocalMapUpdate placed =
+        map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+    ASSERT_TRUE(placed.pose);
+    EXPECT_FALSE(placed.optimized);
+    EXPECT_TRUE(isApprox(*placed.pose, *drive.memory().node(node)->odometry_pose, 1e-9, 1e-9))
+        << "a session's map frame is its odometry frame: " << node;
+  }
+  EXPECT_EQ(map.poses().size(), 20u);
+}
+
+TEST(LocalMap, OptimisesAConsistentLoopClosureIntoTheMap) {
+  SquareDrive drive;
+  LocalMap map;
+  NodeId node = kInvalidNodeId;
+  for (int k = 0; k < 20; ++k) {
+    node = drive.drive(1);
+    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+  }
+  node = drive.drive(1);  // back at the start: node 21 is where node 1 was
+  const Link loop = drive.loopClosure(node, 1);
+  const double before =
+      distance(map.poses().at(1), drive.memory().node(node)->odometry_pose.value());
+  const LocalMapUpdate placed =
+      map.update(drive.memory(), node, loop, kOptimizer, GraphDimension::k2D);
+  ASSERT_FALSE(placed.loop_closure_rejected) << placed.rejection_reason;
+  EXPECT_TRUE(placed.optimized);
+  EXPECT_EQ(placed.nodes, 21u);
+  // The root (the newest node) stays; node 1 comes to where the loop closure puts it.
+  const Transform expected = *placed.pose * loop.transform;
+  EXPECT_GT(before, 0.05) << "the odometry drifted";
+  EXPECT_LT(distance(map.poses().at(1), expected), 0.01);
+}
+
+TEST(LocalMap, RejectsALoopClosureTheGraphContradictsAndKeepsThePoses) {
+  SquareDrive drive;
+  LocalMap map;
+  NodeId node = kInvalidNodeId;
+  for (int k = 0; k < 21; ++k) {
+    node = drive.drive(1);
+    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+  }
+  const std::map<NodeId, Transform> before = map.poses();
+  // Perceptual aliasing: the place looks like node 1, but is 2 m away from it.
+  const Link wrong = drive.loopClosure(node, 1, makePlanarTransform(2.0, 0.0, 0.0));
+  const LocalMapUpdate placed =
+      map.update(drive.memory(), node, wrong, kOptimizer, GraphDimension::k2D);
+  EXPECT_TRUE(placed.loop_closure_rejected);
+  EXPECT_FALSE(placed.rejection_reason.empty());
+  for (const auto& [id, pose] : before)
+    EXPECT_TRUE(isApprox(map.poses().at(id), pose, 1e-12, 1e-12)) << id;
+}
+
+TEST(LocalMap, ALoopClosureToAnotherSessionMovesItOntoTheMap) {
+  SquareDrive drive;
+  LocalMap map;
+  for (int k = 0; k < 10; ++k)
+    map.update(drive.memory(), drive.drive(1), std::nullopt, kOptimizer, GraphDimension::k2D);
+  // Session 2 starts elsewhere, in its own odometry frame, and sees node 3's place.
+  drive.memory().startNewSession();
+  drive.newSession(makePlanarTransform(1.0, 0.2, 0.0));
+  NodeId node = kInvalidNodeId;
+  for (int k = 0; k < 2; ++k) {
+    node = drive.drive(1);
+    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+  }
+  const Transform old_pose = map.poses().at(3);
+  const Link join = drive.loopClosure(node, 3);
+  const LocalMapUpdate placed =
+      map.update(drive.memory(), node, join, kOptimizer, GraphDimension::k2D);
+  ASSERT_FALSE(placed.loop_closure_rejected) << placed.rejection_reason;
+  EXPECT_EQ(placed.nodes, 12u) << "both sessions";
+  // Session 1 now stands in session 2's frame, where the loop closure puts it.
+  EXPECT_LT(distance(map.poses().at(3), *placed.pose * join.transform), 1e-6);
+  EXPECT_GT(distance(map.poses().at(3), old_pose), 0.5);
+  // And the two sessions keep their true relative placement.
+  const Transform truth_relative = drive.truthOf(node).inverse() * drive.truthOf(8);
+  EXPECT_LT(distance(placed.pose->inverse() * map.poses().at(8), truth_relative), 0.05);
+}
+
+TEST(LocalMap, GivesNoPoseWithoutOdometry) {
+  memory::Memory memory(memory::MemoryOptions{}, dictionary::DictionaryOptions{}, 40);
+  SensorData data;
+  data.id = 1;
+  features::ImageFeatures features;
+  features.descriptors = cv::Mat(40, 32, CV_8UC1, cv::Scalar(7));
+  for (int r = 0; r < 40; ++r) features.keypoints.emplace_back(cv::Point2f(r, 0.0F), 31.0F);
+  const NodeId node = memory.update(data, features).node_id;
+  LocalMap map;
+  EXPECT_FALSE(map.update(memory, node, std::nullopt, kOptimizer, GraphDimension::k2D).pose);
+  EXPECT_TRUE(map.poses().empty());
+}
+
+}  // namespace
+}  // namespace engram
