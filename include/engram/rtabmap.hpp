@@ -131,7 +131,11 @@ class ENGRAM_EXPORT Rtabmap {
   /// appearance-only mode: a hypothesis >= H is accepted without a metric transform. When
   /// either node has depth, the hypothesis becomes a link only if the two nodes' registration
   /// succeeds (visual, then with registration.planar ICP on their scans; notes section 5); with
-  /// odometry but no depth on either node it is rejected, as it cannot be verified.
+  /// odometry but no depth on either node it is rejected, as it cannot be verified. With
+  /// odometry the node is placed in the local map, which a loop closure optimises rooted at
+  /// the newest node; a loop closure the optimised graph contradicts (beyond
+  /// graph.rejection_sigmas) is rejected (notes section 6). `ProcessResult::pose` is the
+  /// node's optimised pose.
   /// Throws LogicError after close() or after a storage failure.
   ProcessResult process(const SensorData& data);
 
