@@ -86,9 +86,11 @@ struct ENGRAM_EXPORT IcpOptions {
 /// (positions in `to` of the pairs of the last iteration), `inlier_rmse` (RMS of their
 /// residuals at the result: point-to-line distances or point distances, metres) and
 /// `information` in (x, y, z, rx, ry, rz) for a right perturbation of T_from_to: on x, y, yaw
-/// the Gauss-Newton J^T J / s2 of the final pairs (s2 their residual variance per component,
-/// floored at (1 mm)^2 as the visual registration does), so that a direction the scans
-/// constrain weakly, such as along a corridor, gets little information; 1e6 on z, roll and
+/// the Gauss-Newton J^T J of the final pairs averaged over them, / s2 (s2 their residual
+/// variance per component, floored at (1 mm)^2 as the visual registration does): the
+/// information of one pair, since neighbouring beams' errors are correlated, with the shape of
+/// the geometry, so that a direction the scans constrain weakly, such as along a corridor,
+/// gets little information; 1e6 on z, roll and
 /// pitch states the plane constraint (within 1 mm / 1 mrad) without making the matrix
 /// singular.
 ///

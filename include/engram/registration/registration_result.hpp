@@ -32,9 +32,11 @@ struct ENGRAM_EXPORT RegistrationResult {
   /// Root mean square of the inlier residuals: metres for 3D->3D and ICP, pixels for 3D->2D.
   double inlier_rmse = 0.0;
   /// 6x6 inverse covariance of T_from_to (x, y, z, rx, ry, rz), from the inlier residuals:
-  /// identity / variance for 3D->3D; the Gauss-Newton J^T J / variance of the reprojection
-  /// errors for 3D->2D (for a right perturbation of T_from_to); for ICP, 1 / variance on x, y,
-  /// yaw and the plane constraint on z, roll, pitch (see registerScans2d).
+  /// identity / variance for 3D->3D; for 3D->2D (for a right perturbation of T_from_to) and
+  /// ICP (x, y, yaw, with the plane constraint on z, roll, pitch), the Gauss-Newton J^T J
+  /// averaged over the residuals, / their variance: the information of one residual, with the
+  /// shape of the geometry. Neighbouring residuals are correlated, so the sqrt(N) certainty of
+  /// N independent ones would be overconfident (see registerScans2d).
   Matrix6d information = Matrix6d::Identity();
   /// Indices of the inliers: into the correspondences given (visual), into the `to` points (ICP).
   std::vector<int> inlier_indices;
