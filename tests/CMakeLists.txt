@@ -93,7 +93,8 @@ include(package_tests.cmake)
 target_link_libraries(engram_line_reader_test PRIVATE ZLIB::ZLIB BZip2::BZip2)
 target_link_libraries(engram_carmen_test PRIVATE ZLIB::ZLIB)
 
-# End to end: the demo's job, engram-inspect over the whole shared data folder.
+# End to end: the demo's job, engram-inspect over the whole shared data folder, and the
+# mapping of simulated sessions.
 if(ENGRAM_BUILD_EXAMPLES)
   if(IS_DIRECTORY "${ENGRAM_DEFAULT_DATA_DIR}")
     add_test(NAME inspect_shared_data COMMAND engram-inspect --process "${ENGRAM_DEFAULT_DATA_DIR}")
@@ -101,6 +102,17 @@ if(ENGRAM_BUILD_EXAMPLES)
   else()
     message(STATUS "Shared data not found at ${ENGRAM_DEFAULT_DATA_DIR}: end-to-end test inspect_shared_data skipped")
   endif()
+  # engram-sim writes two short sessions that engram-map maps into one database and exports.
+  set(map_folder "${CMAKE_CURRENT_BINARY_DIR}/map_simulated_sessions")
+  add_test(NAME map_simulated_sessions
+           COMMAND sh -c "rm -rf '${map_folder}' && \
+             '$<TARGET_FILE:engram-sim>' --sessions 2 --frames 20 --size 160x120 --out '${map_folder}/world' && \
+             '$<TARGET_FILE:engram-map>' -q --db '${map_folder}/map.db' --planar true --export '${map_folder}/export' \
+               '${map_folder}/world/session_1' '${map_folder}/world/session_2' && \
+             test -s '${map_folder}/export/poses.txt' && test -s '${map_folder}/export/graph.g2o' && \
+             test -s '${map_folder}/export/occupancy.pgm' && test -s '${map_folder}/export/summary.json' && \
+             grep -q '\"sessions\": 2' '${map_folder}/export/summary.json'")
+  set_tests_properties(map_simulated_sessions PROPERTIES LABELS "end_to_end")
 endif()
 
 # engram::sim (a separate library).

@@ -33,7 +33,7 @@ struct ENGRAM_EXPORT RtabmapOptions {
   loop::LoopClosureOptions loop;
   registration::RegistrationOptions registration;
   storage::StorageOptions storage;
-  /// The pose-graph optimizer (optimizeGlobalMap; the online metric stages of issue 9).
+  /// The pose-graph optimizer: the local map of process() and optimizeGlobalMap().
   graph::OptimizerOptions graph;
 
   /// Empty when every sub-struct is valid, else the first violation found.

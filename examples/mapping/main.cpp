@@ -1,0 +1,217 @@
+// engram-map: online multi-session mapping of recorded sessions through Rtabmap::process, as a
+// robot would run it, into one database; optionally exports the global map.
+//
+//   engram-map --db MAP.db [--realtime] [--time-limit-ms T] [--config FILE.ini] [--NAME VALUE]...
+//              [--export DIR] [-q] [--print-options] SESSION_DIR...
+//
+// Each SESSION_DIR is a TUM RGB-D folder with odometry (as engram-sim writes them: rgb/,
+// depth/, rgb.txt, depth.txt, odometry.txt, optional laser.txt and groundtruth.txt,
+// calibration.txt); each starts a new session of the map, and a database that already holds a
+// map is continued. --realtime paces the frames at their recorded stamps (as fast as possible
+// by default). --export DIR writes the optimised global map: poses.txt (TUM, the nodes joined
+// to the newest one), graph.g2o (every node and link, optimised), and the report of
+// engram-report (figures, occupancy grid PGM/YAML/PNG, cloud.ply, summary). On a terminal a
+// progress line shows frames/s, the ETA and the WM size. Exit status: 0, 2 on bad input.
+#include <engram/core/errors.hpp>
+#include <engram/core/options.hpp>
+#include <engram/graph/components.hpp>
+#include <engram/io/pose_graph_io.hpp>
+#include <engram/io/trajectory_io.hpp>
+#include <engram/io/tum_rgbd.hpp>
+#include <engram/options_io.hpp>
+#include <engram/report/report.hpp>
+#include <engram/rtabmap.hpp>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+namespace {
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Arguments {
+  std::vector<std::string> sessions;
+  std::optional<std::string> export_folder;
+  bool realtime = false;
+  bool quiet = false;
+  bool print_options = false;
+  engram::RtabmapOptions options;
+};
+
+void printUsage() {
+  std::printf(
+      "usage: engram-map --db MAP.db [options] SESSION_DIR...\n"
+      "  --db FILE           the map database (created, or continued with a new session)\n"
+      "  --realtime          pace the frames at their recorded stamps\n"
+      "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
+      "  --export DIR        write poses.txt, graph.g2o and the report of the global map\n"
+      "  -q                  no progress line\n"
+      "  --config FILE.ini   read options from an INI file (see --print-options)\n"
+      "  --NAME VALUE        set any option by its command-line name (after --config)\n"
+      "  --print-options     print every option with its value and exit\n");
+}
+
+// Options are applied in order: defaults, --config, then each --NAME VALUE.
+Arguments parseArguments(int argc, char** argv) {
+  Arguments arguments;
+  std::optional<std::string> config_path;
+  std::vector<std::pair<std::string, std::string>> settings;
+  for (int index = 1; index < argc; ++index) {
+    const std::string argument = argv[index];
+    const auto value = [&]() -> std::string {
+      if (index + 1 >= argc) throw UsageError("missing value after " + argument);
+      return argv[++index];
+    };
+    if (argument == "-h" || argument == "--help") {
+      printUsage();
+      std::exit(0);
+    } else if (argument == "-q") {
+      arguments.quiet = true;
+    } else if (argument == "--realtime") {
+      arguments.realtime = true;
+    } else if (argument == "--print-options") {
+      arguments.print_options = true;
+    } else if (argument == "--config") {
+      config_path = value();
+    } else if (argument == "--export") {
+      arguments.export_folder = value();
+    } else if (argument == "--db") {
+      settings.emplace_back("--database-path", value());
+    } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
+      settings.emplace_back(argument, value());
+    } else if (argument.size() > 1 && argument[0] == '-') {
+      throw UsageError("unknown option " + argument + " (see --help and --print-options)");
+    } else {
+      arguments.sessions.push_back(argument);
+    }
+  }
+  if (config_path) arguments.options = engram::readOptionsIni(*config_path);
+  for (const auto& [name, text] : settings) engram::setOption(arguments.options, name, text);
+  engram::requireValid(arguments.options);
+  if (arguments.print_options) return arguments;
+  if (arguments.options.storage.database_path.empty()) throw UsageError("--db MAP.db is required");
+  if (arguments.sessions.empty()) throw UsageError("no SESSION_DIR");
+  return arguments;
+}
+
+// One line, rewritten in place on a terminal.
+class Progress {
+ public:
+  Progress(std::size_t total, bool enabled) : total_(total), enabled_(enabled && isatty(2)) {}
+  void update(std::size_t done, const engram::ProcessResult& result) {
+    if (!enabled_) return;
+    const double seconds = std::chrono::duration<double>(clock::now() - start_).count();
+    const double rate = seconds > 0.0 ? static_cast<double>(done) / seconds : 0.0;
+    const double eta = rate > 0.0 ? static_cast<double>(total_ - done) / rate : 0.0;
+    std::fprintf(stderr, "\r%zu/%zu frames  %.1f frames/s  ETA %.0f s  WM %zu  map %d   ", done,
+                 total_, rate, eta, result.working_memory_size, result.map_id);
+  }
+  void finish() {
+    if (enabled_) std::fputc('\n', stderr);
+  }
+
+ private:
+  using clock = std::chrono::steady_clock;
+  std::size_t total_;
+  bool enabled_;
+  clock::time_point start_ = clock::now();
+};
+
+// The optimised global map: poses of the nodes joined to the newest one, the whole graph, and
+// the report (figures, occupancy grid, point cloud, summary).
+void exportMap(engram::Rtabmap& rtabmap, const std::string& folder) {
+  std::filesystem::create_directories(folder);
+  engram::PoseGraph graph;
+  const engram::graph::OptimizationResult optimized = rtabmap.optimizeGlobalMap(&graph);
+  engram::PoseGraph optimized_graph = graph;
+  optimized_graph.poses = optimized.poses;
+  engram::io::writePoseGraph(optimized_graph,
+                             (std::filesystem::path(folder) / "graph.g2o").string());
+  engram::io::Trajectory poses;
+  if (!graph.poses.empty()) {
+    for (const engram::NodeId id :
+         engram::graph::connectedComponent(graph, engram::graph::newestNode(graph))) {
+      const std::optional<engram::storage::NodeRecord> node = rtabmap.storage().loadNode(id);
+      if (node) poses.push_back({node->stamp, optimized.poses.at(id)});
+    }
+  }
+  std::sort(poses.begin(), poses.end(),
+            [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
+  engram::io::writeTumTrajectory(poses, (std::filesystem::path(folder) / "poses.txt").string());
+  engram::report::ReportOptions options;
+  options.optimizer = rtabmap.options().graph;
+  engram::report::writeReport(rtabmap.storage(), folder, options);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Arguments arguments = parseArguments(argc, argv);
+    if (arguments.print_options) {
+      std::fputs(engram::formatOptions(arguments.options).c_str(), stdout);
+      return 0;
+    }
+    std::vector<engram::io::TumRgbdDataset> sessions;
+    std::size_t total = 0;
+    for (const std::string& folder : arguments.sessions) {
+      sessions.emplace_back(folder);
+      total += sessions.back().size();
+    }
+    engram::Rtabmap rtabmap(arguments.options);
+    Progress progress(total, !arguments.quiet);
+    std::size_t done = 0, loop_closures = 0, rejected = 0;
+    double max_ms = 0.0;
+    const auto start = std::chrono::steady_clock::now();
+    for (const engram::io::TumRgbdDataset& session : sessions) {
+      rtabmap.startNewSession();  // no-op before the first frame of a map
+      const auto session_start = std::chrono::steady_clock::now();
+      for (std::size_t k = 0; k < session.size(); ++k) {
+        const engram::SensorData frame = session.frame(k);
+        if (arguments.realtime && k > 0) {
+          const double due = frame.stamp - session.frame(0).stamp;
+          std::this_thread::sleep_until(session_start + std::chrono::duration<double>(due));
+        }
+        const engram::ProcessResult result = rtabmap.process(frame);
+        ++done;
+        loop_closures += result.loop_closure_id != engram::kInvalidNodeId;
+        rejected += result.rejected_loop_closure_id != engram::kInvalidNodeId;
+        max_ms = std::max(max_ms, result.times.total_ms);
+        progress.update(done, result);
+      }
+    }
+    progress.finish();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf(
+        "%zu frames in %zu sessions, %.1f s (%.1f frames/s), max %.0f ms per frame; %zu "
+        "loop closures accepted, %zu candidates rejected\n",
+        done, sessions.size(), seconds, static_cast<double>(done) / seconds, max_ms, loop_closures,
+        rejected);
+    if (arguments.export_folder) exportMap(rtabmap, *arguments.export_folder);
+    rtabmap.close();
+    std::printf("%s\n", arguments.options.storage.database_path.c_str());
+    if (arguments.export_folder) std::printf("%s\n", arguments.export_folder->c_str());
+    return 0;
+  } catch (const UsageError& error) {
+    std::fprintf(stderr, "engram-map: %s\n", error.what());
+    printUsage();
+    return 2;
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "engram-map: %s\n", error.what());
+    return 2;
+  }
+}
