@@ -52,36 +52,63 @@ std::map<NodeId, Transform> posesOf(const memory::Memory& memory, const std::set
 
 }  // namespace
 
+std::optional<MapId> LocalMap::frameOf(const std::set<NodeId>& component) const {
+  for (const NodeId id : component) {
+    const auto it = frames_.find(id);
+    if (it != frames_.end()) return it->second;
+  }
+  return std::nullopt;
+}
+
+void LocalMap::store(const std::map<NodeId, Transform>& poses, const std::set<NodeId>& nodes,
+                     MapId frame) {
+  for (const NodeId id : nodes) {
+    poses_[id] = poses.at(id);
+    frames_[id] = frame;
+  }
+}
+
 LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
                                 const std::optional<Link>& loop_closure,
                                 const graph::Optimizer& optimizer, GraphDimension dimension) {
   // Nodes that left RAM leave the local map (they come back with their links if retrieved).
-  for (auto it = poses_.begin(); it != poses_.end();)
-    it = memory.node(it->first) == nullptr ? poses_.erase(it) : std::next(it);
+  for (auto it = poses_.begin(); it != poses_.end();) {
+    if (memory.node(it->first) != nullptr) {
+      ++it;
+      continue;
+    }
+    frames_.erase(it->first);
+    it = poses_.erase(it);
+  }
   LocalMapUpdate result;
   const memory::Node& newest = *memory.node(node);
   if (!newest.odometry_pose) return result;
 
   const std::set<NodeId> local = componentOf(memory, node);
-  // A node of a new session starts at its odometry pose: that session's map frame until a
-  // loop closure joins it to another.
+  // A node of a new session starts at its odometry pose: that session's map frame (named by
+  // its map id) until a loop closure joins it to another.
+  const MapId frame = frameOf(local).value_or(newest.map_id);
   std::map<NodeId, Transform> poses = posesOf(memory, local, poses_, node, *newest.odometry_pose);
   result.nodes = local.size();
   if (!loop_closure) {
-    for (const auto& [id, pose] : poses) poses_[id] = pose;
+    store(poses, local, frame);
     result.pose = poses.at(node);
     return result;
   }
 
-  // The other side of the loop closure, moved onto it when it is a separate part of the graph.
+  // The other side of the loop closure: in the same map frame (a part of this map whose
+  // connection runs through LTM) it keeps its poses; in another frame (a session not joined
+  // yet) it is first moved rigidly onto the loop closure.
   const NodeId target = loop_closure->to;
   std::set<NodeId> nodes = local;
   if (!local.count(target)) {
     const std::set<NodeId> other = componentOf(memory, target);
     std::map<NodeId, Transform> other_poses =
         posesOf(memory, other, poses_, target, Transform::Identity());
+    const bool same_frame = frameOf(other) == frame;
     const Transform correction =
-        poses.at(node) * loop_closure->transform * other_poses.at(target).inverse();
+        same_frame ? Transform::Identity()
+                   : poses.at(node) * loop_closure->transform * other_poses.at(target).inverse();
     for (auto& [id, pose] : other_poses) poses.emplace(id, correction * pose);
     nodes.insert(other.begin(), other.end());
   }
@@ -103,11 +130,11 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     result.loop_closure_rejected = true;
     result.rejection_reason =
         "the optimised graph contradicts the loop closure (error above the rejection threshold)";
-    for (const NodeId id : local) poses_[id] = poses.at(id);
+    store(poses, local, frame);
     result.pose = poses.at(node);
     return result;
   }
-  for (const auto& [id, pose] : optimized.poses) poses_[id] = pose;
+  store(optimized.poses, nodes, frame);
   result.nodes = nodes.size();
   result.pose = poses_.at(node);
   return result;

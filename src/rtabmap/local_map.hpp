@@ -43,7 +43,13 @@ class LocalMap {
   const std::map<NodeId, Transform>& poses() const { return poses_; }
 
  private:
+  // The map frame of a component's placed nodes (they share one), named by the map id of the
+  // session that started it.
+  std::optional<MapId> frameOf(const std::set<NodeId>& component) const;
+  void store(const std::map<NodeId, Transform>& poses, const std::set<NodeId>& nodes, MapId frame);
+
   std::map<NodeId, Transform> poses_;
+  std::map<NodeId, MapId> frames_;
 };
 
 }  // namespace engram
