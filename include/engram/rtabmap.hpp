@@ -92,9 +92,11 @@ struct ProcessResult {
   std::vector<NodeId> transferred;
   /// Visual words (keypoints) of the frame.
   std::size_t words = 0;
-  /// With odometry: T_map_robot of the frame's node in the optimised local map (the map frame
-  /// of a session is its odometry frame until a loop closure joins it to another), and the
-  /// correction T_map_odom = pose * T_odom_robot^-1 to apply to the odometry. Absent (and the
+  /// With odometry: the robot's T_map_robot from the optimised local map, and the correction
+  /// T_map_odom to apply to the odometry (pose = map_to_odometry * T_odom_robot). A session's
+  /// map frame starts as its odometry frame; the local map's oldest placed node keeps its pose
+  /// when a loop closure is optimised, so the correction moves the robot, not the map; a loop
+  /// closure to another session brings that session into this one's frame. Absent (and the
   /// identity) in appearance-only mode.
   std::optional<Transform> pose;
   Transform map_to_odometry = Transform::Identity();

@@ -84,6 +84,15 @@ double linkErrorInSigmas(GraphDimension dimension, const Transform& T_world_from
   return worst;
 }
 
+double chi2Quantile(int dof, double sigmas) {
+  // Wilson-Hilferty: (X / dof)^(1/3) is nearly normal with mean 1 - 2 / (9 dof) and variance
+  // 2 / (9 dof); the quantile of the normal's `sigmas` (one-sided) point.
+  const double n = static_cast<double>(dof);
+  const double spread = std::sqrt(2.0 / (9.0 * n));
+  const double root = 1.0 - 2.0 / (9.0 * n) + sigmas * spread;
+  return n * root * root * root;
+}
+
 OptimizationResult PoseGraphOptimizer::optimize(const PoseGraph& graph, NodeId root,
                                                 const std::vector<std::size_t>& new_links) const {
   ENGRAM_CHECK(graph.poses.count(root) == 1, "PoseGraphOptimizer: the root ", root, " has no pose");
@@ -115,27 +124,42 @@ OptimizationResult PoseGraphOptimizer::optimize(const PoseGraph& graph, NodeId r
     result = std::move(refined);
   }
 
-  // The rejection of the notes (and of RTAB-Map's RGBD/OptimizeMaxError): the new links beyond
-  // k sigma after optimising go. When none is, but another link of the optimised graph is, the
-  // new links made the graph inconsistent all the same: a wrong loop closure with a tight
-  // information passes its own test by bending the odometry around it. Then they all go.
+  // The rejection of the notes: the new links beyond k sigma after optimising go. When none
+  // is, the new links may still have bent the rest of the graph out of shape (a wrong loop
+  // closure with a tight information passes its own test by pushing its error into the
+  // odometry): the cost they added, chi2 with them at the optimum minus chi2 without them at
+  // the input (the previous optimum), is chi2-distributed with their degrees of freedom when
+  // they are right, so above its k sigma quantile they all go. A test on the total rather than
+  // on every link's own error: among thousands of links some exceed k sigma by chance alone.
   if (options_.rejection_sigmas > 0.0 && !new_links.empty()) {
-    const auto sigmas = [&](const Link& link) {
+    for (std::size_t index : new_links) {
+      const Link& link = graph.links[index];
       const auto from = result.poses.find(link.from);
       const auto to = result.poses.find(link.to);
-      if (from == result.poses.end() || to == result.poses.end()) return 0.0;
-      return linkErrorInSigmas(graph.dimension, from->second, to->second, link);
-    };
-    for (std::size_t index : new_links) {
-      if (sigmas(graph.links[index]) > options_.rejection_sigmas)
+      if (from == result.poses.end() || to == result.poses.end()) continue;
+      if (linkErrorInSigmas(graph.dimension, from->second, to->second, link) >
+          options_.rejection_sigmas) {
         result.rejected_links.push_back(index);
+      }
     }
     if (result.rejected_links.empty()) {
-      for (const Link& link : graph.links) {
-        if (sigmas(link) > options_.rejection_sigmas) {
-          result.rejected_links = new_links;
-          break;
-        }
+      PoseGraph before = graph;
+      before.links.clear();
+      for (std::size_t k = 0; k < graph.links.size(); ++k) {
+        if (std::find(new_links.begin(), new_links.end(), k) == new_links.end())
+          before.links.push_back(graph.links[k]);
+      }
+      PoseGraph after = graph;
+      after.poses = result.poses;
+      const double added = chi2(after) - chi2(before);
+      const int dof =
+          static_cast<int>(new_links.size()) * (graph.dimension == GraphDimension::k2D ? 3 : 6);
+      const double limit = chi2Quantile(dof, options_.rejection_sigmas);
+      if (added > limit) {
+        result.rejected_links = new_links;
+        std::ostringstream message;
+        message << "; the new link(s) added chi2 " << added << " > " << limit;
+        result.message += message.str();
       }
     }
   }

@@ -134,7 +134,24 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     result.pose = poses.at(node);
     return result;
   }
-  store(optimized.poses, nodes, frame);
+  // The optimum is defined up to a rigid motion: TORO fixes the newest node. The map frame
+  // stays put instead: the oldest node of this map that was placed before keeps its pose, so
+  // the correction shows in the newest node's pose (and in map_to_odometry) rather than
+  // moving the whole map under the user's feet. The input poses come from the optimizer when
+  // it moved them, else they stay.
+  std::map<NodeId, Transform> placed = poses;
+  for (const NodeId id : nodes) {
+    const auto it = optimized.poses.find(id);
+    if (it != optimized.poses.end()) placed[id] = it->second;
+  }
+  for (const NodeId id : local) {
+    const auto before = poses_.find(id);
+    if (before == poses_.end() || frames_.at(id) != frame) continue;
+    const Transform anchor = before->second * placed.at(id).inverse();
+    for (auto& [other, pose] : placed) pose = anchor * pose;
+    break;
+  }
+  store(placed, nodes, frame);
   result.nodes = nodes.size();
   result.pose = poses_.at(node);
   return result;

@@ -272,9 +272,13 @@ void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
     memory.addLoopClosure(*loop);
     result.loop_closure_id = candidate;
   }
-  result.pose = placed.pose;
-  if (placed.pose && data.odometry)
-    result.map_to_odometry = *placed.pose * data.odometry->T_odom_robot.inverse();
+  // The correction of the node's odometry; the robot is where its odometry says, corrected
+  // (after a rehearsal merge the node is the previous place, not the robot).
+  const std::optional<Transform>& node_odometry = memory.node(update.node_id)->odometry_pose;
+  if (placed.pose && node_odometry && data.odometry) {
+    result.map_to_odometry = *placed.pose * node_odometry->inverse();
+    result.pose = result.map_to_odometry * data.odometry->T_odom_robot;
+  }
   result.times.optimization_ms = stopwatch.elapsedMs();
 }
 

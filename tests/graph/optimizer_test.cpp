@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <random>
 
 #include "engram/core/errors.hpp"
 #include "engram/io/pose_graph_io.hpp"
@@ -259,6 +260,43 @@ TEST(PoseGraphOptimizer, RejectsATightLoopClosureThatBendsTheOdometry) {
     for (const auto& [id, pose] : graph.poses)
       EXPECT_TRUE(result.poses.at(id).isApprox(pose)) << "previous poses kept: " << id;
   }
+}
+
+TEST(PoseGraphOptimizer, AcceptsTrueLoopClosuresOfHonestlyNoisyOdometry) {
+  // A 100-node circle driven with odometry noise drawn from its own covariance (1 cm, 0.01 rad),
+  // closed by an exact loop closure: the added chi2 follows chi2(3), so at 3 sigma nearly every
+  // run keeps it. 100 links with 3 axes each: a test on the largest single error would reject
+  // many of them by chance.
+  std::mt19937 random(17);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  int accepted = 0;
+  constexpr int kRuns = 40;
+  for (int run = 0; run < kRuns; ++run) {
+    PoseGraph graph;
+    graph.dimension = GraphDimension::k2D;
+    const Transform step = makePlanarTransform(2.0 * M_PI * 10.0 / 100.0, 0.0, 2.0 * M_PI / 100.0);
+    Transform truth = Transform::Identity(), odometry = Transform::Identity();
+    std::vector<Transform> truths = {truth};
+    graph.poses[1] = odometry;
+    for (NodeId k = 1; k < 100; ++k) {
+      truth = truth * step;
+      truths.push_back(truth);
+      Link link;
+      link.from = k;
+      link.to = k + 1;
+      link.transform = step * makePlanarTransform(noise(random), noise(random), noise(random));
+      link.information = Matrix6d::Identity() * 1e4;
+      odometry = odometry * link.transform;
+      graph.poses[k + 1] = odometry;
+      graph.links.push_back(link);
+    }
+    graph.links.push_back(
+        testing::exactLink(100, 1, truths[99], truths[0], 1e4, LinkKind::kGlobalLoopClosure));
+    const OptimizationResult result =
+        PoseGraphOptimizer().optimize(graph, 100, {graph.links.size() - 1});
+    accepted += result.rejected_links.empty() ? 1 : 0;
+  }
+  EXPECT_GE(accepted, kRuns - 2) << accepted << " of " << kRuns << " true loop closures kept";
 }
 
 }  // namespace

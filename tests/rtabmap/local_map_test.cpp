@@ -127,10 +127,13 @@ TEST(LocalMap, OptimisesAConsistentLoopClosureIntoTheMap) {
   ASSERT_FALSE(placed.loop_closure_rejected) << placed.rejection_reason;
   EXPECT_TRUE(placed.optimized);
   EXPECT_EQ(placed.nodes, 21u);
-  // The root (the newest node) stays; node 1 comes to where the loop closure puts it.
-  const Transform expected = *placed.pose * loop.transform;
+  // The map stays put: node 1, the oldest, keeps its pose; the newest node moves to where the
+  // loop closure puts it relative to node 1, away from its odometry.
   EXPECT_GT(before, 0.05) << "the odometry drifted";
-  EXPECT_LT(distance(map.poses().at(1), expected), 0.01);
+  EXPECT_TRUE(isApprox(map.poses().at(1), Transform::Identity(), 1e-9, 1e-9));
+  EXPECT_LT(distance(map.poses().at(1), *placed.pose * loop.transform), 0.01);
+  EXPECT_GT(distance(*placed.pose, drive.memory().node(node)->odometry_pose.value()), 0.05)
+      << "the correction shows in the newest node's pose";
 }
 
 TEST(LocalMap, RejectsALoopClosureTheGraphContradictsAndKeepsThePoses) {

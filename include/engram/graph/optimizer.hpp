@@ -43,9 +43,10 @@ struct ENGRAM_EXPORT OptimizerOptions {
   int toro_iterations_before_refinement = 10;
   GaussNewtonOptions gauss_newton;
   /// After optimising with new links, the new links whose error exceeds this many standard
-  /// deviations on one of their axes are rejected; when none does but another link of the
-  /// optimised graph does, all the new links are (they bent the graph out of shape). >= 0, 0
-  /// disables; default 3, the notes' value (RTAB-Map's RGBD/OptimizeMaxError).
+  /// deviations on one of their axes are rejected; when none does, all are when the chi2 they
+  /// added (with them at the optimum minus without them at the input poses) exceeds the
+  /// chi2 quantile of their degrees of freedom at this many sigmas (they bent the rest of the
+  /// graph). >= 0, 0 disables; default 3, the notes' value (RTAB-Map's RGBD/OptimizeMaxError).
   double rejection_sigmas = 3.0;
 
   std::optional<std::string> validate() const;
@@ -76,6 +77,11 @@ class ENGRAM_EXPORT PoseGraphOptimizer final : public Optimizer {
  private:
   OptimizerOptions options_;
 };
+
+/// The chi2 value that a chi2 variable with `dof` degrees of freedom exceeds with the
+/// probability of a standard normal exceeding `sigmas` (Wilson-Hilferty approximation, within
+/// 5 % of the exact quantile; 15.9 for 3 dof and 3 sigmas, 21.9 for 6).
+ENGRAM_EXPORT double chi2Quantile(int dof, double sigmas);
 
 /// The error of `link` at the given poses in standard deviations: the largest over its axes
 /// of |e_d| / sigma_d, with e the g2o error (engram::linkError) and sigma_d the marginal
