@@ -79,6 +79,7 @@ target_sources(engram PRIVATE
   # facade
   rtabmap/options_io.cpp
   rtabmap/local_map.cpp
+  rtabmap/session_join.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"

@@ -23,6 +23,20 @@
 
 namespace engram {
 
+/// Options of the local map of process() (notes section 6) and of joining sessions.
+struct ENGRAM_EXPORT LocalMapOptions {
+  /// A loop closure to another session's map (not joined to the current one yet) is accepted
+  /// only with this many mutually consistent loop closures between the two maps (>= 1; 1
+  /// joins on the first one, as the paper does). Nothing but the loop closures themselves
+  /// fixes two sessions' relative pose, and perceptual aliasing (identical doors, repeated
+  /// posters) gives verified loop closures that are wrong; a wrong one that is consistent with
+  /// others by chance is rarer the more there are. Default 3 (the temporal consistency of
+  /// ORB-SLAM's loop detection, here checked geometrically, as in PCM).
+  int join_min_loop_closures = 3;
+
+  std::optional<std::string> validate() const;
+};
+
 /// Options of the whole system: one struct per module, each module receives only its own.
 /// Graph options join when that module lands.
 struct ENGRAM_EXPORT RtabmapOptions {
@@ -35,6 +49,8 @@ struct ENGRAM_EXPORT RtabmapOptions {
   storage::StorageOptions storage;
   /// The pose-graph optimizer: the local map of process() and optimizeGlobalMap().
   graph::OptimizerOptions graph;
+  /// The local map of process() and the joining of sessions.
+  LocalMapOptions local_map;
 
   /// Empty when every sub-struct is valid, else the first violation found.
   std::optional<std::string> validate() const;
@@ -100,6 +116,10 @@ struct ProcessResult {
   /// identity) in appearance-only mode.
   std::optional<Transform> pose;
   Transform map_to_odometry = Transform::Identity();
+  /// Every loop closure this frame added: the frame's own (to `loop_closure_id`) and, when it
+  /// completed the consensus that joins another session (LocalMapOptions), the earlier ones
+  /// of that consensus.
+  std::vector<Link> loop_closures;
   StageTimes times;
 };
 

@@ -70,7 +70,8 @@ void LocalMap::store(const std::map<NodeId, Transform>& poses, const std::set<No
 
 LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
                                 const std::optional<Link>& loop_closure,
-                                const graph::Optimizer& optimizer, GraphDimension dimension) {
+                                const graph::Optimizer& optimizer, GraphDimension dimension,
+                                std::size_t join_min_loop_closures) {
   // Nodes that left RAM leave the local map (they come back with their links if retrieved).
   for (auto it = poses_.begin(); it != poses_.end();) {
     if (memory.node(it->first) != nullptr) {
@@ -82,7 +83,11 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
   }
   LocalMapUpdate result;
   const memory::Node& newest = *memory.node(node);
-  if (!newest.odometry_pose) return result;
+  if (!newest.odometry_pose) {
+    // Appearance-only mode: no poses to check a verified loop closure against; it is kept.
+    if (loop_closure) result.loop_closures = {*loop_closure};
+    return result;
+  }
 
   const std::set<NodeId> local = componentOf(memory, node);
   // A node of a new session starts at its odometry pose: that session's map frame (named by
@@ -98,18 +103,31 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
 
   // The other side of the loop closure: in the same map frame (a part of this map whose
   // connection runs through LTM) it keeps its poses; in another frame (a session not joined
-  // yet) it is first moved rigidly onto the loop closure.
+  // yet) it joins only on a consensus of loop closures (session_join.hpp), and is first moved
+  // rigidly onto the newest of them.
   const NodeId target = loop_closure->to;
   std::set<NodeId> nodes = local;
+  std::vector<Link> loop_closures{*loop_closure};
+  std::set<NodeId> other;
   if (!local.count(target)) {
-    const std::set<NodeId> other = componentOf(memory, target);
+    other = componentOf(memory, target);
     std::map<NodeId, Transform> other_poses =
         posesOf(memory, other, poses_, target, Transform::Identity());
-    const bool same_frame = frameOf(other) == frame;
-    const Transform correction =
-        same_frame ? Transform::Identity()
-                   : poses.at(node) * loop_closure->transform * other_poses.at(target).inverse();
-    for (auto& [id, pose] : other_poses) poses.emplace(id, correction * pose);
+    if (frameOf(other) != frame) {
+      loop_closures = join_.propose(memory, *loop_closure, MapSide{&local, &poses},
+                                    MapSide{&other, &other_poses}, optimizer, dimension,
+                                    join_min_loop_closures);
+      if (loop_closures.empty()) {
+        result.loop_closure_pending = true;
+        store(poses, local, frame);
+        result.pose = poses.at(node);
+        return result;
+      }
+      const Transform correction =
+          poses.at(node) * loop_closure->transform * other_poses.at(target).inverse();
+      for (auto& [id, pose] : other_poses) pose = correction * pose;
+    }
+    poses.insert(other_poses.begin(), other_poses.end());
     nodes.insert(other.begin(), other.end());
   }
 
@@ -122,11 +140,15 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
         graph.links.push_back(link);
     }
   }
-  graph.links.push_back(*loop_closure);
-  const graph::OptimizationResult optimized =
-      optimizer.optimize(graph, node, {graph.links.size() - 1});
+  std::vector<std::size_t> new_links;
+  for (const Link& link : loop_closures) {
+    new_links.push_back(graph.links.size());
+    graph.links.push_back(link);
+  }
+  const graph::OptimizationResult optimized = optimizer.optimize(graph, node, new_links);
   result.optimized = true;
   if (!optimized.rejected_links.empty()) {
+    join_.forget(*loop_closure);
     result.loop_closure_rejected = true;
     result.rejection_reason =
         "the optimised graph contradicts the loop closure (error above the rejection threshold)";
@@ -134,6 +156,8 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     result.pose = poses.at(node);
     return result;
   }
+  if (!other.empty()) join_.forgetBetween(local, other);
+  result.loop_closures = loop_closures;
   // The optimum is defined up to a rigid motion: TORO fixes the newest node. The map frame
   // stays put instead: the oldest node of this map that was placed before keeps its pose, so
   // the correction shows in the newest node's pose (and in map_to_odometry) rather than

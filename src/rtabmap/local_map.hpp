@@ -6,11 +6,13 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "engram/core/link.hpp"
 #include "engram/core/pose_graph.hpp"
 #include "engram/graph/optimizer.hpp"
 #include "engram/memory/memory.hpp"
+#include "session_join.hpp"
 
 namespace engram {
 
@@ -21,6 +23,11 @@ struct LocalMapUpdate {
   /// The loop closure given was contradicted by the optimised graph (error > k sigma).
   bool loop_closure_rejected = false;
   std::string rejection_reason;
+  /// The loop closure joins another session's map and waits for a consensus (SessionJoin).
+  bool loop_closure_pending = false;
+  /// The loop closures accepted: the one given and, when it completed a join, the earlier
+  /// ones of the consensus.
+  std::vector<Link> loop_closures;
   std::size_t nodes = 0;  ///< Of the local map (with the loop closure's side when accepted).
   bool optimized = false;
 };
@@ -34,10 +41,12 @@ class LocalMap {
   /// (the notes' root: the newest node), with the loop closure as the new link: when the
   /// optimizer rejects it, the poses stay as they were. When the loop closure joins a part of
   /// the graph that was not connected to `node` (another session), that part is first moved
-  /// rigidly onto the loop closure: each session has its own odometry frame.
+  /// rigidly onto the loop closure: each session has its own odometry frame. Such a join waits
+  /// until `join_min_loop_closures` mutually consistent loop closures between the two maps
+  /// have been given (SessionJoin), then adds them all.
   LocalMapUpdate update(const memory::Memory& memory, NodeId node,
                         const std::optional<Link>& loop_closure, const graph::Optimizer& optimizer,
-                        GraphDimension dimension);
+                        GraphDimension dimension, std::size_t join_min_loop_closures);
 
   /// Optimised T_map_node of the nodes placed so far that are still in RAM.
   const std::map<NodeId, Transform>& poses() const { return poses_; }
@@ -50,6 +59,7 @@ class LocalMap {
 
   std::map<NodeId, Transform> poses_;
   std::map<NodeId, MapId> frames_;
+  SessionJoin join_;
 };
 
 }  // namespace engram

@@ -490,6 +490,14 @@ std::vector<OptionEntry> graphEntries() {
   };
 }
 
+std::vector<OptionEntry> localMapEntries() {
+  return {
+      ENGRAM_OPTION(local_map, join_min_loop_closures, "3",
+                    "Another session's map joins this one with this many mutually consistent "
+                    "loop closures (>= 1; 1 = on the first, as the paper)"),
+  };
+}
+
 #undef ENGRAM_OPTION
 
 // "--" + field with '_' -> '-', or "--section-field" when another section has the same field.
@@ -513,6 +521,7 @@ const std::vector<OptionEntry>& optionTable() {
     for (OptionEntry& entry : registrationEntries()) entries.push_back(std::move(entry));
     for (OptionEntry& entry : storageEntries()) entries.push_back(std::move(entry));
     for (OptionEntry& entry : graphEntries()) entries.push_back(std::move(entry));
+    for (OptionEntry& entry : localMapEntries()) entries.push_back(std::move(entry));
     assignCommandLineNames(entries);
     return entries;
   }();

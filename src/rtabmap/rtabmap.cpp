@@ -42,7 +42,16 @@ std::optional<std::string> RtabmapOptions::validate() const {
   if (auto error = loop.validate()) return error;
   if (auto error = registration.validate()) return error;
   if (auto error = graph.validate()) return error;
+  if (auto error = local_map.validate()) return error;
   return storage.validate();
+}
+
+std::optional<std::string> LocalMapOptions::validate() const {
+  if (join_min_loop_closures < 1) {
+    return "local_map.join_min_loop_closures must be >= 1, got " +
+           std::to_string(join_min_loop_closures);
+  }
+  return std::nullopt;
 }
 
 struct Rtabmap::Impl {
@@ -264,12 +273,20 @@ void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
   const GraphDimension dimension =
       options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
   const LocalMapUpdate placed =
-      local_map.update(memory, update.node_id, loop, *optimizer, dimension);
+      local_map.update(memory, update.node_id, loop, *optimizer, dimension,
+                       static_cast<std::size_t>(options.local_map.join_min_loop_closures));
   if (loop && placed.loop_closure_rejected) {
     result.rejected_loop_closure_id = candidate;
     result.rejection_reason = placed.rejection_reason;
+  } else if (loop && placed.loop_closure_pending) {
+    // Not rejected: it stays a proposal and may join the sessions with later ones.
+    result.rejected_loop_closure_id = candidate;
+    result.rejection_reason = "waiting for " +
+                              std::to_string(options.local_map.join_min_loop_closures) +
+                              " consistent loop closures to join another session";
   } else if (loop) {
-    memory.addLoopClosure(*loop);
+    for (const Link& link : placed.loop_closures) memory.addLoopClosure(link);
+    result.loop_closures = placed.loop_closures;
     result.loop_closure_id = candidate;
   }
   // The correction of the node's odometry; the robot is where its odometry says, corrected

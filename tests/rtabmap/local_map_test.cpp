@@ -1,6 +1,6 @@
 // The local map of online SLAM: poses predicted from the odometry, a consistent loop closure
 // optimised into the map, a contradicting one rejected with the poses kept, and a loop closure
-// to another session moving that session onto it.
+// to another session moving that session onto it, once enough consistent ones agree.
 #include "local_map.hpp"
 
 #include <gtest/gtest.h>
@@ -101,7 +101,7 @@ TEST(LocalMap, PlacesNodesByTheirOdometryUntilALoopClosure) {
   for (int k = 0; k < 20; ++k) {
     const NodeId node = drive.drive(1);
     const LocalMapUpdate placed =
-        map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+        map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D, 1);
     ASSERT_TRUE(placed.pose);
     EXPECT_FALSE(placed.optimized);
     EXPECT_TRUE(isApprox(*placed.pose, *drive.memory().node(node)->odometry_pose, 1e-9, 1e-9))
@@ -116,14 +116,14 @@ TEST(LocalMap, OptimisesAConsistentLoopClosureIntoTheMap) {
   NodeId node = kInvalidNodeId;
   for (int k = 0; k < 20; ++k) {
     node = drive.drive(1);
-    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D, 1);
   }
   node = drive.drive(1);  // back at the start: node 21 is where node 1 was
   const Link loop = drive.loopClosure(node, 1);
   const double before =
       distance(map.poses().at(1), drive.memory().node(node)->odometry_pose.value());
   const LocalMapUpdate placed =
-      map.update(drive.memory(), node, loop, kOptimizer, GraphDimension::k2D);
+      map.update(drive.memory(), node, loop, kOptimizer, GraphDimension::k2D, 1);
   ASSERT_FALSE(placed.loop_closure_rejected) << placed.rejection_reason;
   EXPECT_TRUE(placed.optimized);
   EXPECT_EQ(placed.nodes, 21u);
@@ -142,13 +142,13 @@ TEST(LocalMap, RejectsALoopClosureTheGraphContradictsAndKeepsThePoses) {
   NodeId node = kInvalidNodeId;
   for (int k = 0; k < 21; ++k) {
     node = drive.drive(1);
-    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D, 1);
   }
   const std::map<NodeId, Transform> before = map.poses();
   // Perceptual aliasing: the place looks like node 1, but is 2 m away from it.
   const Link wrong = drive.loopClosure(node, 1, makePlanarTransform(2.0, 0.0, 0.0));
   const LocalMapUpdate placed =
-      map.update(drive.memory(), node, wrong, kOptimizer, GraphDimension::k2D);
+      map.update(drive.memory(), node, wrong, kOptimizer, GraphDimension::k2D, 1);
   EXPECT_TRUE(placed.loop_closure_rejected);
   EXPECT_FALSE(placed.rejection_reason.empty());
   for (const auto& [id, pose] : before)
@@ -159,19 +159,19 @@ TEST(LocalMap, ALoopClosureToAnotherSessionMovesItOntoTheMap) {
   SquareDrive drive;
   LocalMap map;
   for (int k = 0; k < 10; ++k)
-    map.update(drive.memory(), drive.drive(1), std::nullopt, kOptimizer, GraphDimension::k2D);
+    map.update(drive.memory(), drive.drive(1), std::nullopt, kOptimizer, GraphDimension::k2D, 1);
   // Session 2 starts elsewhere, in its own odometry frame, and sees node 3's place.
   drive.memory().startNewSession();
   drive.newSession(makePlanarTransform(1.0, 0.2, 0.0));
   NodeId node = kInvalidNodeId;
   for (int k = 0; k < 2; ++k) {
     node = drive.drive(1);
-    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D);
+    map.update(drive.memory(), node, std::nullopt, kOptimizer, GraphDimension::k2D, 1);
   }
   const Transform old_pose = map.poses().at(3);
   const Link join = drive.loopClosure(node, 3);
   const LocalMapUpdate placed =
-      map.update(drive.memory(), node, join, kOptimizer, GraphDimension::k2D);
+      map.update(drive.memory(), node, join, kOptimizer, GraphDimension::k2D, 1);
   ASSERT_FALSE(placed.loop_closure_rejected) << placed.rejection_reason;
   EXPECT_EQ(placed.nodes, 12u) << "both sessions";
   // Session 1 now stands in session 2's frame, where the loop closure puts it.
@@ -180,6 +180,69 @@ TEST(LocalMap, ALoopClosureToAnotherSessionMovesItOntoTheMap) {
   // And the two sessions keep their true relative placement.
   const Transform truth_relative = drive.truthOf(node).inverse() * drive.truthOf(8);
   EXPECT_LT(distance(placed.pose->inverse() * map.poses().at(8), truth_relative), 0.05);
+}
+
+// Session 2 drives along session 1's first leg, 0.2 m to its left: its node k stands next to
+// session 1's node k + 1.
+struct TwoSessions {
+  TwoSessions() {
+    for (int k = 0; k < 10; ++k)
+      map.update(drive.memory(), drive.drive(1), std::nullopt, kOptimizer, GraphDimension::k2D, 1);
+    drive.memory().startNewSession();
+    drive.newSession(makePlanarTransform(0.0, 0.2, 0.0));
+  }
+  // The next frame of session 2, with `loop` (from its node) when given.
+  LocalMapUpdate step(std::size_t min_join, const std::optional<Transform>& loop_error = {}) {
+    const NodeId node = drive.drive(1);
+    std::optional<Link> loop;
+    if (loop_error) loop = drive.loopClosure(node, node - 10, *loop_error);
+    return map.update(drive.memory(), node, loop, kOptimizer, GraphDimension::k2D, min_join);
+  }
+  SquareDrive drive;
+  LocalMap map;
+};
+
+TEST(LocalMap, AnotherSessionJoinsOnlyOnAConsensusOfLoopClosures) {
+  TwoSessions sessions;
+  const Transform session1_node3 = sessions.map.poses().at(3);
+  const Transform exact = Transform::Identity();
+  for (int k = 0; k < 2; ++k) {
+    const LocalMapUpdate waiting = sessions.step(3, exact);
+    EXPECT_TRUE(waiting.loop_closure_pending) << k;
+    EXPECT_FALSE(waiting.loop_closure_rejected) << k;
+    EXPECT_TRUE(waiting.loop_closures.empty()) << k;
+    EXPECT_TRUE(isApprox(sessions.map.poses().at(3), session1_node3, 1e-12, 1e-12))
+        << "a pending loop closure moves nothing";
+  }
+  const LocalMapUpdate joined = sessions.step(3, exact);
+  EXPECT_FALSE(joined.loop_closure_pending);
+  ASSERT_EQ(joined.loop_closures.size(), 3u) << "the consensus is added as a whole";
+  EXPECT_EQ(joined.nodes, 13u) << "both sessions";
+  // Session 2's node 11 stands 0.2 m left of session 1's node 1 (its truth).
+  const Transform relative = sessions.map.poses().at(1).inverse() * sessions.map.poses().at(11);
+  EXPECT_LT(distance(relative, makePlanarTransform(0.0, 0.2, 0.0)), 0.02);
+}
+
+TEST(LocalMap, ALoopClosureTheOthersContradictIsLeftOutOfTheJoin) {
+  TwoSessions sessions;
+  const Transform exact = Transform::Identity();
+  // An aliased place: verified, but 2 m off along the corridor.
+  const Transform aliased = makePlanarTransform(2.0, 0.0, 0.0);
+  EXPECT_TRUE(sessions.step(3, exact).loop_closure_pending);
+  EXPECT_TRUE(sessions.step(3, aliased).loop_closure_pending);
+  EXPECT_TRUE(sessions.step(3, exact).loop_closure_pending) << "two consistent ones only";
+  const LocalMapUpdate joined = sessions.step(3, exact);
+  ASSERT_EQ(joined.loop_closures.size(), 3u);
+  for (const Link& link : joined.loop_closures) EXPECT_NE(link.from, 12u) << "the aliased one";
+  const Transform relative = sessions.map.poses().at(1).inverse() * sessions.map.poses().at(11);
+  EXPECT_LT(distance(relative, makePlanarTransform(0.0, 0.2, 0.0)), 0.02);
+}
+
+TEST(LocalMap, JoinsOnTheFirstLoopClosureWhenOneIsEnough) {
+  TwoSessions sessions;
+  const LocalMapUpdate joined = sessions.step(1, Transform::Identity());
+  EXPECT_FALSE(joined.loop_closure_pending);
+  EXPECT_EQ(joined.loop_closures.size(), 1u);
 }
 
 TEST(LocalMap, GivesNoPoseWithoutOdometry) {
@@ -191,7 +254,7 @@ TEST(LocalMap, GivesNoPoseWithoutOdometry) {
   for (int r = 0; r < 40; ++r) features.keypoints.emplace_back(cv::Point2f(r, 0.0F), 31.0F);
   const NodeId node = memory.update(data, features).node_id;
   LocalMap map;
-  EXPECT_FALSE(map.update(memory, node, std::nullopt, kOptimizer, GraphDimension::k2D).pose);
+  EXPECT_FALSE(map.update(memory, node, std::nullopt, kOptimizer, GraphDimension::k2D, 1).pose);
   EXPECT_TRUE(map.poses().empty());
 }
 

@@ -68,6 +68,7 @@ RtabmapOptions everyFieldChanged() {
   options.storage.sqlite.verify_on_open = false;
   options.graph.strategy = graph::OptimizerStrategy::kToro;
   options.graph.rejection_sigmas = 2.5;
+  options.local_map.join_min_loop_closures = 5;
   options.graph.toro.iterations = 50;
   options.graph.toro.epsilon = 1e-4;
   options.graph.toro_iterations_before_refinement = 5;
@@ -128,8 +129,8 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
     EXPECT_FALSE(info.type.empty()) << info.key;
   }
   EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop",
-                                             "registration", "storage", "graph"}));
-  EXPECT_EQ(describeOptions().size(), 69U);
+                                             "registration", "storage", "graph", "local_map"}));
+  EXPECT_EQ(describeOptions().size(), 70U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {
