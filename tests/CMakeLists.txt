@@ -113,6 +113,22 @@ if(ENGRAM_BUILD_EXAMPLES)
              test -s '${map_folder}/export/occupancy.pgm' && test -s '${map_folder}/export/summary.json' && \
              grep -q '\"sessions\": 2' '${map_folder}/export/summary.json'")
   set_tests_properties(map_simulated_sessions PROPERTIES LABELS "end_to_end")
+  # The main job's experiments on a tiny world: every experiment and field in summary.json.
+  set(experiments_folder "${CMAKE_CURRENT_BINARY_DIR}/experiments_simulated_sessions")
+  add_test(NAME experiments_simulated_sessions
+           COMMAND sh -c "rm -rf '${experiments_folder}' && \
+             '$<TARGET_FILE:engram-sim>' --sessions 2 --frames 15 --size 160x120 --out '${experiments_folder}/world' && \
+             '$<TARGET_FILE:engram-experiments>' --out '${experiments_folder}/out' --planar true \
+               --scaled-time-limit-ms auto '${experiments_folder}/world/session_1' '${experiments_folder}/world/session_2' \
+               > '${experiments_folder}/table.txt' && \
+             grep -q 'multi_session_scaled_t' '${experiments_folder}/table.txt' && \
+             for key in independent multi_session multi_session_no_t multi_session_scaled_t sessions \
+                 connected_sessions nodes wm_nodes loop_closures_intra loop_closures_inter \
+                 false_loop_closures ate_rmse_m max_ms p95_ms time_limit_ms; do \
+               grep -q \"\\\"$key\\\"\" '${experiments_folder}/out/summary.json' || exit 1; done && \
+             grep -q '\"independent\": {\"sessions\": 2, \"connected_sessions\": 1, \"nodes\": 30' '${experiments_folder}/out/summary.json' && \
+             test -s '${experiments_folder}/out/multi_session/map/graph.png'")
+  set_tests_properties(experiments_simulated_sessions PROPERTIES LABELS "end_to_end")
 endif()
 
 # engram::sim (a separate library).

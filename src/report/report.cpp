@@ -97,6 +97,14 @@ ReportData gather(const storage::Storage& storage, const ReportOptions& options,
   return data;
 }
 
+// A loop closure is false when its transform is farther from the ground truth's relative pose
+// than the simulator's loop-closure criteria (1 m, 0.35 rad: the loop_closures.png of engram-sim).
+bool isFalseLoopClosure(const Link& link, const Transform& from_truth, const Transform& to_truth) {
+  const Transform error = (from_truth.inverse() * to_truth).inverse() * link.transform;
+  const double angle = Eigen::AngleAxisd(error.rotation()).angle();
+  return error.translation().norm() > 1.0 || angle > 0.35;
+}
+
 void summarizeGraph(const ReportData& data, ReportSummary& summary) {
   summary.nodes = data.nodes.size();
   summary.links = data.graph.links.size();
@@ -126,6 +134,12 @@ void summarizeGraph(const ReportData& data, ReportSummary& summary) {
       ++sessions[map_id].loop_closures_inter;
     }
     if (link.kind == LinkKind::kProximityLoopClosure) ++summary.proximity_loop_closures;
+    const std::optional<Transform>& from_truth = data.nodes.at(link.from).ground_truth;
+    const std::optional<Transform>& to_truth = data.nodes.at(link.to).ground_truth;
+    if (from_truth && to_truth) {
+      ++summary.loop_closures_checked;
+      if (isFalseLoopClosure(link, *from_truth, *to_truth)) ++summary.false_loop_closures;
+    }
   }
   for (auto& [map_id, session] : sessions) summary.per_session.push_back(session);
   std::set<MapId> connected;

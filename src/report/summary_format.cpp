@@ -36,6 +36,8 @@ std::string toJson(const ReportSummary& s) {
   out << "],\n  \"loop_closures_intra\": " << s.loop_closures_intra
       << ",\n  \"loop_closures_inter\": " << s.loop_closures_inter
       << ",\n  \"proximity_loop_closures\": " << s.proximity_loop_closures
+      << ",\n  \"loop_closures_checked\": " << s.loop_closures_checked
+      << ",\n  \"false_loop_closures\": " << s.false_loop_closures
       << ",\n  \"rejected_hypotheses\": " << s.rejected_hypotheses
       << ",\n  \"frames\": " << s.time.frames
       << ",\n  \"time_limit_ms\": " << number(s.time_limit_ms)
@@ -82,6 +84,8 @@ std::string toMarkdown(const ReportSummary& s) {
   out << "| loop closures within a session | " << s.loop_closures_intra << " |\n"
       << "| loop closures between sessions | " << s.loop_closures_inter << " |\n"
       << "| of which by proximity | " << s.proximity_loop_closures << " |\n"
+      << "| of which false (transform > 1 m or 0.35 rad from the ground truth) | "
+      << s.false_loop_closures << " of " << s.loop_closures_checked << " checked |\n"
       << "| hypotheses rejected by verification | " << s.rejected_hypotheses << " |\n"
       << "| frames | " << s.time.frames << " |\n";
   if (s.time_limit_ms > 0.0) out << "| time limit T | " << s.time_limit_ms << " ms |\n";

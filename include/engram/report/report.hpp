@@ -63,6 +63,11 @@ struct ReportSummary {
   std::size_t loop_closures_intra = 0;
   std::size_t loop_closures_inter = 0;
   std::size_t proximity_loop_closures = 0;  ///< Of those, found by proximity scan matching.
+  /// Loop closures whose two nodes have ground truth, and of those the false ones: the
+  /// transform is more than 1 m or 0.35 rad from the ground truth's relative pose (the
+  /// simulator's loop-closure criteria).
+  std::size_t loop_closures_checked = 0;
+  std::size_t false_loop_closures = 0;
   /// Frames whose loop-closure hypothesis failed geometric verification.
   std::size_t rejected_hypotheses = 0;
   TimeSummary time;
