@@ -123,6 +123,16 @@ struct ProcessResult {
   StageTimes times;
 };
 
+/// What Rtabmap::addLoopClosure() did with a loop closure.
+struct LoopClosureCheck {
+  /// Added to the map (with `added`, the consensus that joined another session, if it did).
+  bool accepted = false;
+  /// It joins a session not joined yet and waits for consistent others (LocalMapOptions).
+  bool pending = false;
+  std::string reason;  ///< Why it was not added.
+  std::vector<Link> added;
+};
+
 /// Online multi-session graph SLAM with appearance-based loop closure detection and STM/WM/LTM
 /// memory management (Labbé & Michaud, IROS 2014). Not thread-safe: call its methods from one
 /// thread at a time.
@@ -161,6 +171,16 @@ class ENGRAM_EXPORT Rtabmap {
   /// Throws LogicError after close() or after a storage failure.
   ProcessResult process(const SensorData& data);
 
+  /// Adds a loop closure found outside process() (another detector, a fiducial, an operator):
+  /// `link` from a node of the local map (the RAM nodes joined to the newest node) to a node in
+  /// RAM, T_from_to with its information. It is checked as process() checks its own: the local
+  /// map is optimised with it rooted at the newest node, and it is rejected (the poses kept)
+  /// when the optimised graph contradicts it (graph.rejection_sigmas); to another session it
+  /// waits for a consensus (LocalMapOptions). An accepted link is written to the LTM at once.
+  /// Throws DataError naming the link when it is invalid (Link::validate, a kind other than a
+  /// loop closure, a node not in RAM, nodes already linked), LogicError after close() or when
+  /// the nodes have no odometry (appearance-only mode has no poses to check it against).
+  LoopClosureCheck addLoopClosure(const Link& link);
   /// Starts a new mapping session now (as an odometry reset does): new map id, STM flushed
   /// into WM; the next frame is its first node. No-op while the current session is empty.
   void startNewSession();

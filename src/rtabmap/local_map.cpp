@@ -101,6 +101,13 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     return result;
   }
 
+  if (!local.count(loop_closure->from)) {
+    result.loop_closure_rejected = true;
+    result.rejection_reason = "the loop closure does not start in the local map";
+    store(poses, local, frame);
+    result.pose = poses.at(node);
+    return result;
+  }
   // The other side of the loop closure: in the same map frame (a part of this map whose
   // connection runs through LTM) it keeps its poses; in another frame (a session not joined
   // yet) it joins only on a consensus of loop closures (session_join.hpp), and is first moved
@@ -124,7 +131,7 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
         return result;
       }
       const Transform correction =
-          poses.at(node) * loop_closure->transform * other_poses.at(target).inverse();
+          poses.at(loop_closure->from) * loop_closure->transform * other_poses.at(target).inverse();
       for (auto& [id, pose] : other_poses) pose = correction * pose;
     }
     poses.insert(other_poses.begin(), other_poses.end());

@@ -424,6 +424,41 @@ ProcessResult Rtabmap::process(const SensorData& data) {
   return result;
 }
 
+LoopClosureCheck Rtabmap::addLoopClosure(const Link& link) {
+  Impl& system = *impl_;
+  if (system.closed) throw LogicError("Rtabmap::addLoopClosure: the map was closed");
+  const std::string name =
+      "loop closure " + std::to_string(link.from) + " -> " + std::to_string(link.to);
+  if (std::optional<std::string> error = link.validate()) throw DataError(name + ": " + *error);
+  if (link.kind != LinkKind::kGlobalLoopClosure && link.kind != LinkKind::kProximityLoopClosure)
+    throw DataError(name + ": kind " + std::string(toString(link.kind)) + ", violated: a loop closure");
+  const memory::Node* from = system.memory.node(link.from);
+  const memory::Node* to = system.memory.node(link.to);
+  if (from == nullptr || to == nullptr)
+    throw DataError(name + ": a node is not in RAM (WM or STM), violated: both are");
+  if (from->links.count(link.to) > 0) throw DataError(name + ": the nodes are already linked");
+  if (!from->odometry_pose || !to->odometry_pose)
+    throw LogicError(name + ": the nodes have no odometry: no poses to check it against");
+  const GraphDimension dimension =
+      system.options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
+  const LocalMapUpdate placed = system.local_map.update(
+      system.memory, system.memory.lastNodeId(), link, *system.optimizer, dimension,
+      static_cast<std::size_t>(system.options.local_map.join_min_loop_closures));
+  LoopClosureCheck check;
+  check.pending = placed.loop_closure_pending;
+  if (placed.loop_closure_rejected) {
+    check.reason = placed.rejection_reason;
+  } else if (placed.loop_closure_pending) {
+    check.reason = "waiting for consistent loop closures to join another session";
+  } else {
+    for (const Link& added : placed.loop_closures) system.memory.addLoopClosure(added);
+    system.memory.commitFrame();
+    check.accepted = true;
+    check.added = placed.loop_closures;
+  }
+  return check;
+}
+
 void Rtabmap::startNewSession() {
   if (impl_->closed) throw LogicError("Rtabmap::startNewSession: the map was closed");
   impl_->memory.startNewSession();
