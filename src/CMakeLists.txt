@@ -80,6 +80,7 @@ target_sources(engram PRIVATE
   rtabmap/options_io.cpp
   rtabmap/local_map.cpp
   rtabmap/session_join.cpp
+  rtabmap/localization.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"

@@ -1,13 +1,15 @@
 // engram-map: online multi-session mapping of recorded sessions through Rtabmap::process, as a
 // robot would run it, into one database; optionally exports the global map.
 //
-//   engram-map --db MAP.db [--realtime] [--time-limit-ms T] [--config FILE.ini] [--NAME VALUE]...
+//   engram-map --db MAP.db [--realtime] [--localization] [--time-limit-ms T] [--config FILE.ini]
+//              [--NAME VALUE]...
 //              [--export DIR] [-q] [--print-options] SESSION_DIR...
 //
 // Each SESSION_DIR is a TUM RGB-D folder with odometry (as engram-sim writes them: rgb/,
 // depth/, rgb.txt, depth.txt, odometry.txt, optional laser.txt and groundtruth.txt,
 // calibration.txt); each starts a new session of the map, and a database that already holds a
-// map is continued. --realtime paces the frames at their recorded stamps (as fast as possible
+// map is continued. --localization localizes the frames in the database's map instead, adding
+// nothing to it (Rtabmap::setLocalization), and prints how many were localized. --realtime paces the frames at their recorded stamps (as fast as possible
 // by default). --export DIR writes the optimised global map: poses.txt (TUM, the nodes joined
 // to the newest one), graph.g2o (every node and link, optimised), and the report of
 // engram-report (figures, occupancy grid PGM/YAML/PNG, cloud.ply, summary). On a terminal a
@@ -46,6 +48,7 @@ struct Arguments {
   std::vector<std::string> sessions;
   std::optional<std::string> export_folder;
   bool realtime = false;
+  bool localization = false;
   bool quiet = false;
   bool print_options = false;
   engram::RtabmapOptions options;
@@ -56,6 +59,7 @@ void printUsage() {
       "usage: engram-map --db MAP.db [options] SESSION_DIR...\n"
       "  --db FILE           the map database (created, or continued with a new session)\n"
       "  --realtime          pace the frames at their recorded stamps\n"
+      "  --localization      localize in the database's map, adding nothing to it\n"
       "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
       "  --export DIR        write poses.txt, graph.g2o and the report of the global map\n"
       "  -q                  no progress line\n"
@@ -82,6 +86,8 @@ Arguments parseArguments(int argc, char** argv) {
       arguments.quiet = true;
     } else if (argument == "--realtime") {
       arguments.realtime = true;
+    } else if (argument == "--localization") {
+      arguments.localization = true;
     } else if (argument == "--print-options") {
       arguments.print_options = true;
     } else if (argument == "--config") {
@@ -172,12 +178,15 @@ int main(int argc, char** argv) {
       total += sessions.back().size();
     }
     engram::Rtabmap rtabmap(arguments.options);
+    rtabmap.setLocalization(arguments.localization);
     Progress progress(total, !arguments.quiet);
     std::size_t done = 0, loop_closures = 0, rejected = 0;
     double max_ms = 0.0;
     const auto start = std::chrono::steady_clock::now();
     for (const engram::io::TumRgbdDataset& session : sessions) {
-      rtabmap.startNewSession();  // no-op before the first frame of a map
+      // No-op before the first frame of a map; in localization, forgets the odometry's
+      // correction (each session's odometry starts again).
+      rtabmap.startNewSession();
       const auto session_start = std::chrono::steady_clock::now();
       for (std::size_t k = 0; k < session.size(); ++k) {
         const engram::SensorData frame = session.frame(k);
@@ -198,9 +207,9 @@ int main(int argc, char** argv) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf(
         "%zu frames in %zu sessions, %.1f s (%.1f frames/s), max %.0f ms per frame; %zu "
-        "loop closures accepted, %zu candidates rejected\n",
+        "%s, %zu candidates rejected\n",
         done, sessions.size(), seconds, static_cast<double>(done) / seconds, max_ms, loop_closures,
-        rejected);
+        arguments.localization ? "frames localized" : "loop closures accepted", rejected);
     if (arguments.export_folder) exportMap(rtabmap, *arguments.export_folder);
     rtabmap.close();
     std::printf("%s\n", arguments.options.storage.database_path.c_str());

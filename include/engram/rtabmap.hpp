@@ -181,8 +181,19 @@ class ENGRAM_EXPORT Rtabmap {
   /// loop closure, a node not in RAM, nodes already linked), LogicError after close() or when
   /// the nodes have no odometry (appearance-only mode has no poses to check it against).
   LoopClosureCheck addLoopClosure(const Link& link);
+  /// Localization mode (on): process() recognises the frame's place among the map's WM nodes
+  /// and places the robot in the map, without adding anything to it: no node, word, link or
+  /// statistics row, nothing written. The frame's words are looked up in the dictionary; a
+  /// hypothesis >= H that registers gives `ProcessResult::loop_closure_id`, the robot's `pose`
+  /// (from the global optimisation of the stored map, computed when the mode is switched on)
+  /// and `map_to_odometry`, which then places the frames in between by their odometry.
+  /// `node_id` stays kInvalidNodeId. Retrieval from LTM still works around the hypothesis.
+  /// Off (the default) returns to mapping. Throws LogicError after close().
+  void setLocalization(bool enabled);
+  bool localization() const;
   /// Starts a new mapping session now (as an odometry reset does): new map id, STM flushed
-  /// into WM; the next frame is its first node. No-op while the current session is empty.
+  /// into WM; the next frame is its first node. No-op while the current session is empty. In
+  /// localization mode: forgets the odometry's correction until the next recognised place.
   void startNewSession();
 
   /// Writes what the next process needs to resume (posterior, last loop closure) and waits for

@@ -11,6 +11,7 @@
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
 #include "local_map.hpp"
+#include "localization.hpp"
 
 namespace engram {
 namespace {
@@ -84,6 +85,8 @@ struct Rtabmap::Impl {
   void transferToLongTermMemory(double frame_time_ms, ProcessResult& result);
   void saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result);
   std::size_t localMapSize(NodeId node) const;
+  registration::NodeGeometry storedGeometryOf(NodeId id) const;
+  ProcessResult localize(const SensorData& data);
 
   RtabmapOptions options;
   std::unique_ptr<storage::Storage> storage;  // declared before memory: outlives it
@@ -96,6 +99,11 @@ struct Rtabmap::Impl {
   std::int64_t frame_index = 0;  // over the whole database, for the statistics
   double previous_hypothesis_value = 0.0;
   bool closed = false;
+  // Localization mode: the optimised poses of every stored node, and the correction of the
+  // odometry found by the last recognised place.
+  bool localization = false;
+  std::map<NodeId, Transform> map_poses;
+  std::optional<Transform> localization_correction;
 };
 
 // A reopened map continues the posterior of its last frame (notes section 7).
@@ -203,19 +211,103 @@ NodeId Rtabmap::Impl::selectLoopHypothesis(NodeId query, bool detected, ProcessR
 // the scan, which the RAM node does not keep).
 registration::NodeGeometry Rtabmap::Impl::geometryOf(NodeId id, const SensorData& data,
                                                      const memory::UpdateResult& update) const {
+  if (id != update.node_id || update.merged) return storedGeometryOf(id);
   const memory::Node& node = *memory.node(id);
   registration::NodeGeometry geometry;
   for (const cv::KeyPoint& keypoint : node.keypoints)
     geometry.visual.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
   geometry.visual.points = node.points;
-  if (id == update.node_id && !update.merged) {
-    geometry.visual.camera = data.camera;
-    geometry.scan = data.scan;
-  } else if (std::optional<SensorData> stored = storage->loadSensorData(id)) {
+  geometry.visual.camera = data.camera;
+  geometry.scan = data.scan;
+  return geometry;
+}
+
+registration::NodeGeometry Rtabmap::Impl::storedGeometryOf(NodeId id) const {
+  const memory::Node& node = *memory.node(id);
+  registration::NodeGeometry geometry;
+  for (const cv::KeyPoint& keypoint : node.keypoints)
+    geometry.visual.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
+  geometry.visual.points = node.points;
+  if (std::optional<SensorData> stored = storage->loadSensorData(id)) {
     geometry.visual.camera = stored->camera;
     geometry.scan = std::move(stored->scan);
   }
   return geometry;
+}
+
+// Localization mode: the stages of process() up to the verified hypothesis, on the frame's
+// words looked up in the dictionary; the recognised place gives the robot's pose in the map
+// and the odometry's correction, which places the frames in between. Nothing of the map
+// changes but the posterior and the retrieval of the places around the hypothesis.
+ProcessResult Rtabmap::Impl::localize(const SensorData& data) {
+  const Stopwatch stopwatch;
+  ProcessResult result;
+  result.map_id = memory.currentMapId();
+  const features::ImageFeatures features = extractFeatures(data, result);
+  const QueryWords query = lookUpWords(memory.dictionary(), features);
+  // The memory's rule for a bad signature (notes section 2), on the frame's words.
+  const bool bad = static_cast<double>(query.words.size()) <
+                   options.memory.bad_signature_ratio * options.features.max_features;
+  result.bad_signature = bad;
+  std::vector<NodeId> candidates;
+  if (!bad) {
+    for (NodeId id : memory.workingMemory()) {
+      if (!memory.node(id)->bad) candidates.push_back(id);
+    }
+  }
+  if (!candidates.empty()) {
+    loop::LikelihoodInput input;
+    input.query_words = &query.counts;
+    input.candidates = &candidates;
+    input.references = [this](dictionary::WordId word) -> const dictionary::WordReferences& {
+      return memory.dictionary().references(word);
+    };
+    input.word_count = [this](NodeId id) { return memory.node(id)->wordCount(); };
+    input.total_nodes = memory.size() + 1;
+    const std::map<NodeId, double> likelihood =
+        loop::adjustLikelihood(loop::computeRawLikelihood(options.loop.likelihood, input));
+    const loop::NeighborhoodFunction neighborhood = [this](NodeId id, int max_depth) {
+      return memory.neighborhood(id, max_depth);
+    };
+    filter.update(memory.workingMemory(), likelihood, neighborhood, memory.takeChangedNodes());
+    const loop::Hypothesis hypothesis = loop::selectHypothesis(filter.posterior());
+    result.hypothesis_id = hypothesis.id;
+    result.hypothesis_value = hypothesis.value;
+    if (hypothesis.id != kInvalidNodeId && hypothesis.value >= options.loop.loop_threshold &&
+        map_poses.count(hypothesis.id)) {
+      registration::NodeGeometry frame;
+      for (const cv::KeyPoint& keypoint : features.keypoints)
+        frame.visual.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
+      frame.visual.points = features.points;
+      frame.visual.camera = data.camera;
+      frame.scan = data.scan;
+      const registration::NodeRegistration registration = registration::registerNodes(
+          frame, storedGeometryOf(hypothesis.id),
+          registration::uniqueWordCorrespondences(query.words,
+                                                  memory.node(hypothesis.id)->words),
+          options.registration);
+      if (registration.accepted()) {
+        result.loop_closure_id = hypothesis.id;
+        result.loop_closure_registration = registration.result;
+        result.pose = map_poses.at(hypothesis.id) * registration.result.transform.inverse();
+        if (data.odometry) localization_correction = *result.pose * data.odometry->T_odom_robot.inverse();
+      } else {
+        result.rejected_loop_closure_id = hypothesis.id;
+        result.rejection_reason = registration.result.message;
+      }
+    }
+  }
+  if (!result.pose && localization_correction && data.odometry)
+    result.pose = *localization_correction * data.odometry->T_odom_robot;
+  if (localization_correction) result.map_to_odometry = *localization_correction;
+  retrieveFromLongTermMemory(result);
+  result.frames_processed = ++frames_processed;
+  result.working_memory_size = memory.workingMemory().size();
+  result.short_term_memory_size = memory.shortTermMemory().size();
+  result.dictionary_size = memory.dictionary().size();
+  result.long_term_memory_size = memory.longTermMemorySize();
+  result.times.total_ms = stopwatch.elapsedMs();
+  return result;
 }
 
 // Notes section 5: a candidate becomes a link only when the two nodes' geometry agrees. When
@@ -403,6 +495,7 @@ ProcessResult Rtabmap::process(const SensorData& data) {
     throw DataError("frame " + std::to_string(data.id) +
                     ": image is empty, violated: every frame has an image");
   }
+  if (system.localization) return system.localize(data);
   ProcessResult result;
   const features::ImageFeatures features = system.extractFeatures(data, result);
   const memory::UpdateResult update = system.updateMemory(data, features, result);
@@ -459,8 +552,31 @@ LoopClosureCheck Rtabmap::addLoopClosure(const Link& link) {
   return check;
 }
 
+void Rtabmap::setLocalization(bool enabled) {
+  Impl& system = *impl_;
+  if (system.closed) throw LogicError("Rtabmap::setLocalization: the map was closed");
+  if (enabled == system.localization) return;
+  system.localization = enabled;
+  system.localization_correction.reset();
+  system.map_poses.clear();
+  if (!enabled) return;
+  // The map's frame: the global optimisation of every stored node (the paper's global map).
+  system.memory.flushStorage();
+  const PoseGraph graph = graph::loadStoredGraph(*system.storage);
+  if (!graph.poses.empty())
+    system.map_poses = graph::optimizeGlobalGraph(graph, *system.optimizer).poses;
+}
+
+bool Rtabmap::localization() const {
+  return impl_->localization;
+}
+
 void Rtabmap::startNewSession() {
   if (impl_->closed) throw LogicError("Rtabmap::startNewSession: the map was closed");
+  if (impl_->localization) {  // the odometry starts again: its correction is unknown
+    impl_->localization_correction.reset();
+    return;
+  }
   impl_->memory.startNewSession();
 }
 

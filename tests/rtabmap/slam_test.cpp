@@ -20,7 +20,8 @@
 namespace engram {
 namespace {
 
-// Two short sessions of the built-in building at 160x120, written once for the suite.
+// Two short sessions of the built-in building at 320x240 (enough corners for good
+// signatures), written once for the suite.
 class SimulatedSlam : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -28,7 +29,7 @@ class SimulatedSlam : public ::testing::Test {
     sim::WorldOptions options;
     options.sessions = 2;
     options.max_frames = 40;
-    options.camera = sim::cameraOfSize(sim::defaultCamera(), cv::Size(160, 120));
+    options.camera = sim::cameraOfSize(sim::defaultCamera(), cv::Size(320, 240));
     sim::writeWorld(sim::defaultFloorPlan(), options, world_->path().string());
   }
   static void TearDownTestSuite() {
@@ -77,12 +78,13 @@ TEST_F(SimulatedSlam, BadFramesAreRefusedAndTheDatabaseIsUnchanged) {
     expectRefused(rtabmap, no_image, "image");
 
     SensorData small_depth = frames.frame(5);
-    small_depth.depth = small_depth.depth(cv::Rect(0, 0, 80, 60)).clone();
+    small_depth.depth = small_depth.depth(cv::Rect(0, 0, 160, 120)).clone();
     expectRefused(rtabmap, small_depth, "depth size");
 
     SensorData nan_odometry = frames.frame(5);
     ASSERT_TRUE(nan_odometry.odometry.has_value());
-    nan_odometry.odometry->T_odom_robot.translation().x() = std::numeric_limits<double>::quiet_NaN();
+    nan_odometry.odometry->T_odom_robot.translation().x() =
+        std::numeric_limits<double>::quiet_NaN();
     expectRefused(rtabmap, nan_odometry, "odometry");
 
     EXPECT_EQ(rtabmap.framesProcessed(), 5u);
@@ -172,6 +174,44 @@ TEST_F(SimulatedSlam, AWrongLoopClosureInjectedThroughTheApiIsRejected) {
   bool found = false;
   for (const Link& saved : stored.loadLinks(newest)) found = found || saved.to == older;
   EXPECT_TRUE(found) << "the accepted loop closure is in the database";
+}
+
+TEST_F(SimulatedSlam, LocalizationModeRecognisesPlacesAndAddsNothing) {
+  const std::string database = folder_.file("map.db");
+  const io::TumRgbdDataset frames = session(1);
+  std::map<std::size_t, NodeId> node_of_frame;
+  {
+    Rtabmap rtabmap(optionsFor(database));
+    for (std::size_t k = 0; k < frames.size(); ++k)
+      node_of_frame[k] = rtabmap.process(frames.frame(k)).node_id;
+  }
+  Rtabmap rtabmap(optionsFor(database));
+  PoseGraph graph;
+  const std::map<NodeId, Transform> map_poses = rtabmap.optimizeGlobalMap(&graph).poses;
+  const std::size_t nodes = rtabmap.memory().size();
+  const std::size_t rows = rtabmap.storage().statistics().size();
+  rtabmap.setLocalization(true);
+  std::size_t localized = 0;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const ProcessResult result = rtabmap.process(frames.frame(k));
+    EXPECT_EQ(result.node_id, kInvalidNodeId);
+    if (result.loop_closure_id == kInvalidNodeId) continue;
+    ++localized;
+    ASSERT_TRUE(result.pose.has_value());
+    // The frame was mapped as node_of_frame[k]: the recognised place puts it there.
+    const Transform& mapped = map_poses.at(node_of_frame.at(k));
+    EXPECT_LT((result.pose->translation() - mapped.translation()).norm(), 0.2) << "frame " << k;
+  }
+  EXPECT_GT(localized, frames.size() / 2) << "the same frames again are recognised";
+  EXPECT_EQ(rtabmap.memory().size(), nodes) << "no node added";
+  EXPECT_EQ(rtabmap.storage().statistics().size(), rows) << "no statistics row";
+  EXPECT_EQ(rtabmap.storage().loadNode(graph.poses.rbegin()->first + 1), std::nullopt);
+  rtabmap.close();
+  storage::SqliteStorageOptions read_only;
+  read_only.read_only = true;
+  const storage::SqliteStorage stored(database, read_only);
+  EXPECT_EQ(stored.statistics().size(), rows) << "nothing written at close either";
+  EXPECT_EQ(stored.loadNode(graph.poses.rbegin()->first + 1), std::nullopt);
 }
 
 TEST_F(SimulatedSlam, AnInvalidInjectedLoopClosureIsADataErrorNamingIt) {
