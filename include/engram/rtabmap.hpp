@@ -120,6 +120,9 @@ struct ProcessResult {
   /// completed the consensus that joins another session (LocalMapOptions), the earlier ones
   /// of that consensus.
   std::vector<Link> loop_closures;
+  /// Loop closures this frame removed: the links of a session join that a larger consensus of
+  /// loop closures contradicted (LocalMapOptions); the sessions are then joined on that one.
+  std::vector<Link> retracted_loop_closures;
   StageTimes times;
 };
 
@@ -131,6 +134,7 @@ struct LoopClosureCheck {
   bool pending = false;
   std::string reason;  ///< Why it was not added.
   std::vector<Link> added;
+  std::vector<Link> retracted;  ///< As ProcessResult::retracted_loop_closures.
 };
 
 /// Online multi-session graph SLAM with appearance-based loop closure detection and STM/WM/LTM

@@ -314,6 +314,34 @@ void Memory::addLoopClosure(const Link& link) {
   memory.last_loop_closure_id = older.id;
 }
 
+void Memory::removeLoopClosure(NodeId a, NodeId b) {
+  Impl& memory = *impl_;
+  memory.requireHealthy("Memory::removeLoopClosure");
+  ENGRAM_CHECK(memory.nodes.count(a) && memory.nodes.count(b), "loop closure ", a, " -> ", b,
+               " between nodes not in memory");
+  const auto found = memory.nodes.at(a).links.find(b);
+  ENGRAM_CHECK(found != memory.nodes.at(a).links.end() &&
+                   found->second.kind != LinkKind::kNeighbor &&
+                   found->second.kind != LinkKind::kMerged,
+               "nodes ", a, " and ", b, " have no loop closure to remove");
+  memory.nodes.at(a).links.erase(b);
+  memory.nodes.at(b).links.erase(a);
+  memory.removeAdjacent(a, b);
+  memory.removeAdjacent(b, a);
+  memory.changed.insert(a);
+  memory.changed.insert(b);
+  // Not written yet: it just goes; written: the storage removes it with the frame's batch.
+  auto& links = memory.journal.batch.new_links;
+  const auto unsaved = std::find_if(links.begin(), links.end(), [&](const Link& link) {
+    return (link.from == a && link.to == b) || (link.from == b && link.to == a);
+  });
+  if (unsaved != links.end()) {
+    links.erase(unsaved);
+  } else {
+    memory.journal.batch.removed_links.emplace_back(a, b);
+  }
+}
+
 void Memory::startNewSession() {
   Impl& memory = *impl_;
   memory.requireHealthy("Memory::startNewSession");

@@ -1,6 +1,7 @@
 #include "local_map.hpp"
 
 #include <deque>
+#include <optional>
 #include <vector>
 
 namespace engram {
@@ -68,6 +69,46 @@ void LocalMap::store(const std::map<NodeId, Transform>& poses, const std::set<No
   }
 }
 
+// A loop closure the joined graph rejected, between the two sides of this session's last join,
+// is a rival of that join: when the rivals that agree with each other outnumber the loop
+// closures that hold the join (a wrong join on an aliased place is followed by true loop
+// closures that contradict it), the join is undone. The other side gets its frame back and
+// the rivals become the proposals that join it again (LocalMapUpdate::join_retracted).
+void LocalMap::challengeJoin(const memory::Memory& memory, const Link& loop_closure,
+                             const std::set<NodeId>& local,
+                             const std::map<NodeId, Transform>& poses,
+                             const graph::Optimizer& optimizer, GraphDimension dimension,
+                             std::size_t join_min_loop_closures, LocalMapUpdate& result) {
+  const std::optional<SessionJoin::JoinRecord>& join = join_.lastJoin();
+  const memory::Node& from = *memory.node(loop_closure.from);
+  if (!join || join->session != from.map_id || !join->other.count(loop_closure.to)) return;
+  std::set<NodeId> session, other;
+  for (const NodeId id : local) {
+    if (memory.node(id)->map_id == join->session) session.insert(id);
+    if (join->other.count(id)) other.insert(id);
+  }
+  const std::vector<Link> rivals = join_.proposeRival(
+      memory, loop_closure, MapSide{&session, &poses}, MapSide{&other, &poses}, optimizer,
+      dimension);
+  std::vector<Link> holding;  // the loop closures that hold the join now
+  for (const NodeId id : session) {
+    for (const auto& [to, link] : memory.node(id)->links) {
+      if (link.kind != LinkKind::kNeighbor && link.kind != LinkKind::kMerged && other.count(to))
+        holding.push_back(link);
+    }
+  }
+  if (rivals.size() < join_min_loop_closures || rivals.size() <= holding.size()) return;
+  for (const NodeId id : join->other) {
+    if (frames_.count(id)) frames_[id] = join->other_frame;
+  }
+  join_.retractJoin(rivals);
+  result.join_retracted = true;
+  result.retracted_loop_closures = holding;
+  result.rejection_reason = std::to_string(rivals.size()) +
+                            " consistent loop closures contradict the " +
+                            std::to_string(holding.size()) + " that joined this session: undone";
+}
+
 LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
                                 const std::optional<Link>& loop_closure,
                                 const graph::Optimizer& optimizer, GraphDimension dimension,
@@ -116,11 +157,14 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
   std::set<NodeId> nodes = local;
   std::vector<Link> loop_closures{*loop_closure};
   std::set<NodeId> other;
+  std::optional<MapId> joined_frame;  // the other side's frame, when this joins it
   if (!local.count(target)) {
     other = componentOf(memory, target);
     std::map<NodeId, Transform> other_poses =
         posesOf(memory, other, poses_, target, Transform::Identity());
-    if (frameOf(other) != frame) {
+    const MapId other_frame = frameOf(other).value_or(memory.node(target)->map_id);
+    if (other_frame != frame) {
+      joined_frame = other_frame;
       loop_closures = join_.propose(memory, *loop_closure, MapSide{&local, &poses},
                                     MapSide{&other, &other_poses}, optimizer, dimension,
                                     join_min_loop_closures);
@@ -161,9 +205,15 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
         "the optimised graph contradicts the loop closure (error above the rejection threshold)";
     store(poses, local, frame);
     result.pose = poses.at(node);
+    // After store(): an undone join gives the other side its frame back.
+    challengeJoin(memory, *loop_closure, local, poses, optimizer, dimension,
+                  join_min_loop_closures, result);
     return result;
   }
-  if (!other.empty()) join_.forgetBetween(local, other);
+  if (joined_frame) {
+    join_.forgetBetween(local, other);
+    join_.recordJoin(newest.map_id, *joined_frame, other);
+  }
   result.loop_closures = loop_closures;
   // The optimum is defined up to a rigid motion: TORO fixes the newest node. The map frame
   // stays put instead: the oldest node of this map that was placed before keeps its pose, so

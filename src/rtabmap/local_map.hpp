@@ -28,6 +28,12 @@ struct LocalMapUpdate {
   /// The loop closures accepted: the one given and, when it completed a join, the earlier
   /// ones of the consensus.
   std::vector<Link> loop_closures;
+  /// The loop closure was rejected, and with the consistent rivals before it outnumbers the
+  /// loop closures that joined this session to another: the join is undone. The caller removes
+  /// `retracted_loop_closures` from the memory and gives the loop closure again (it then joins
+  /// the sessions on the rivals).
+  bool join_retracted = false;
+  std::vector<Link> retracted_loop_closures;
   std::size_t nodes = 0;  ///< Of the local map (with the loop closure's side when accepted).
   bool optimized = false;
 };
@@ -56,6 +62,10 @@ class LocalMap {
   // session that started it.
   std::optional<MapId> frameOf(const std::set<NodeId>& component) const;
   void store(const std::map<NodeId, Transform>& poses, const std::set<NodeId>& nodes, MapId frame);
+  void challengeJoin(const memory::Memory& memory, const Link& loop_closure,
+                     const std::set<NodeId>& local, const std::map<NodeId, Transform>& poses,
+                     const graph::Optimizer& optimizer, GraphDimension dimension,
+                     std::size_t join_min_loop_closures, LocalMapUpdate& result);
 
   std::map<NodeId, Transform> poses_;
   std::map<NodeId, MapId> frames_;

@@ -85,6 +85,8 @@ struct Rtabmap::Impl {
   void transferToLongTermMemory(double frame_time_ms, ProcessResult& result);
   void saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result);
   std::size_t localMapSize(NodeId node) const;
+  LocalMapUpdate placeInLocalMap(NodeId node, const std::optional<Link>& loop,
+                                 std::vector<Link>& retracted);
   registration::NodeGeometry storedGeometryOf(NodeId id) const;
   ProcessResult localize(const SensorData& data);
 
@@ -362,11 +364,7 @@ void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
                                      const std::optional<Link>& loop, NodeId candidate,
                                      const SensorData& data, ProcessResult& result) {
   const Stopwatch stopwatch;
-  const GraphDimension dimension =
-      options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
-  const LocalMapUpdate placed =
-      local_map.update(memory, update.node_id, loop, *optimizer, dimension,
-                       static_cast<std::size_t>(options.local_map.join_min_loop_closures));
+  const LocalMapUpdate placed = placeInLocalMap(update.node_id, loop, result.retracted_loop_closures);
   if (loop && placed.loop_closure_rejected) {
     result.rejected_loop_closure_id = candidate;
     result.rejection_reason = placed.rejection_reason;
@@ -389,6 +387,24 @@ void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
     result.pose = result.map_to_odometry * data.odometry->T_odom_robot;
   }
   result.times.optimization_ms = stopwatch.elapsedMs();
+}
+
+// The local map's update with the frame's node and loop closure; when the loop closure undoes
+// a wrong session join (LocalMapUpdate::join_retracted), the join's loop closures leave the
+// memory (and the storage with the frame) and the loop closure is placed again, joining the
+// sessions on the consensus that outnumbered them.
+LocalMapUpdate Rtabmap::Impl::placeInLocalMap(NodeId node, const std::optional<Link>& loop,
+                                              std::vector<Link>& retracted) {
+  const GraphDimension dimension =
+      options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
+  const auto min_join = static_cast<std::size_t>(options.local_map.join_min_loop_closures);
+  LocalMapUpdate placed = local_map.update(memory, node, loop, *optimizer, dimension, min_join);
+  if (!placed.join_retracted) return placed;
+  for (const Link& link : placed.retracted_loop_closures) {
+    memory.removeLoopClosure(link.from, link.to);
+    retracted.push_back(link);
+  }
+  return local_map.update(memory, node, loop, *optimizer, dimension, min_join);
 }
 
 // Notes section 2: the places around the highest hypothesis come back from LTM, so that the
@@ -532,12 +548,9 @@ LoopClosureCheck Rtabmap::addLoopClosure(const Link& link) {
   if (from->links.count(link.to) > 0) throw DataError(name + ": the nodes are already linked");
   if (!from->odometry_pose || !to->odometry_pose)
     throw LogicError(name + ": the nodes have no odometry: no poses to check it against");
-  const GraphDimension dimension =
-      system.options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
-  const LocalMapUpdate placed = system.local_map.update(
-      system.memory, system.memory.lastNodeId(), link, *system.optimizer, dimension,
-      static_cast<std::size_t>(system.options.local_map.join_min_loop_closures));
   LoopClosureCheck check;
+  const LocalMapUpdate placed =
+      system.placeInLocalMap(system.memory.lastNodeId(), link, check.retracted);
   check.pending = placed.loop_closure_pending;
   if (placed.loop_closure_rejected) {
     check.reason = placed.rejection_reason;

@@ -97,24 +97,28 @@ bool SessionJoin::consistent(const memory::Memory& memory, const Link& a, const 
   return agrees;
 }
 
-std::vector<Link> SessionJoin::propose(const memory::Memory& memory, const Link& loop_closure,
-                                       const MapSide& local, const MapSide& other,
-                                       const graph::Optimizer& optimizer, GraphDimension dimension,
-                                       std::size_t min_loop_closures) {
+// Adds `proposal` to `proposals` (forgetting those whose nodes left RAM) and returns the
+// largest mutually consistent set of the proposals between the two sides that holds it.
+std::vector<Link> SessionJoin::largestConsistentSet(std::vector<Link>& proposals,
+                                                    const memory::Memory& memory,
+                                                    const Link& proposal, const MapSide& local,
+                                                    const MapSide& other,
+                                                    const graph::Optimizer& optimizer,
+                                                    GraphDimension dimension) {
   const auto in_ram = [&memory](const Link& link) {
     return memory.node(link.from) != nullptr && memory.node(link.to) != nullptr;
   };
-  pending_.erase(std::remove_if(pending_.begin(), pending_.end(),
-                                [&](const Link& link) {
-                                  return !in_ram(link) || (link.from == loop_closure.from &&
-                                                           link.to == loop_closure.to);
-                                }),
-                 pending_.end());
-  pending_.push_back(loop_closure);
+  proposals.erase(std::remove_if(proposals.begin(), proposals.end(),
+                                 [&](const Link& link) {
+                                   return !in_ram(link) ||
+                                          (link.from == proposal.from && link.to == proposal.to);
+                                 }),
+                  proposals.end());
+  proposals.push_back(proposal);
 
   // The proposals between the same two sides, the new one last.
   std::vector<const Link*> between;
-  for (const Link& link : pending_) {
+  for (const Link& link : proposals) {
     if (local.nodes->count(link.from) && other.nodes->count(link.to)) between.push_back(&link);
   }
   const std::size_t newest = between.size() - 1;
@@ -127,13 +131,44 @@ std::vector<Link> SessionJoin::propose(const memory::Memory& memory, const Link&
       }
     }
   }
-  // The largest consistent set with the new proposal: it alone can have made one big enough.
+  // The largest consistent set with the new proposal: it alone can have made one bigger.
   std::set<std::size_t> best;
   largestClique(adjacent, {newest}, adjacent[newest], {}, best);
-  if (best.size() < std::max<std::size_t>(min_loop_closures, 1)) return {};
-  std::vector<Link> joined;
-  for (std::size_t index : best) joined.push_back(*between[index]);
-  return joined;
+  std::vector<Link> set;
+  for (std::size_t index : best) set.push_back(*between[index]);
+  return set;
+}
+
+std::vector<Link> SessionJoin::propose(const memory::Memory& memory, const Link& loop_closure,
+                                       const MapSide& local, const MapSide& other,
+                                       const graph::Optimizer& optimizer, GraphDimension dimension,
+                                       std::size_t min_loop_closures) {
+  std::vector<Link> set =
+      largestConsistentSet(pending_, memory, loop_closure, local, other, optimizer, dimension);
+  if (set.size() < std::max<std::size_t>(min_loop_closures, 1)) return {};
+  return set;
+}
+
+std::vector<Link> SessionJoin::proposeRival(const memory::Memory& memory, const Link& loop_closure,
+                                            const MapSide& session, const MapSide& other,
+                                            const graph::Optimizer& optimizer,
+                                            GraphDimension dimension) {
+  return largestConsistentSet(rivals_, memory, loop_closure, session, other, optimizer,
+                              dimension);
+}
+
+void SessionJoin::recordJoin(MapId session, MapId other_frame, std::set<NodeId> other) {
+  join_ = JoinRecord{session, other_frame, std::move(other)};
+  rivals_.clear();
+}
+
+void SessionJoin::retractJoin(const std::vector<Link>& rival_set) {
+  join_.reset();
+  rivals_.clear();
+  for (const Link& link : rival_set) {
+    forget(link);
+    pending_.push_back(link);
+  }
 }
 
 void SessionJoin::forget(const Link& loop_closure) {

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <set>
 #include <utility>
 #include <vector>
@@ -40,6 +41,24 @@ class SessionJoin {
                             const graph::Optimizer& optimizer, GraphDimension dimension,
                             std::size_t min_loop_closures);
 
+  /// The last join of a session: the other side as it was then, and its map frame.
+  struct JoinRecord {
+    MapId session = 0;
+    MapId other_frame = 0;
+    std::set<NodeId> other;
+  };
+  /// Records that `session` joined `other` (whose frame was `other_frame`) just now.
+  void recordJoin(MapId session, MapId other_frame, std::set<NodeId> other);
+  const std::optional<JoinRecord>& lastJoin() const { return join_; }
+  /// Proposes a loop closure between the two sides of the last join that the joined graph
+  /// rejected: a rival of the join. Returns the largest mutually consistent set of rivals
+  /// that holds it (the caller undoes the join when it outnumbers the join's links).
+  std::vector<Link> proposeRival(const memory::Memory& memory, const Link& loop_closure,
+                                 const MapSide& session, const MapSide& other,
+                                 const graph::Optimizer& optimizer, GraphDimension dimension);
+  /// Forgets the last join (undone) and makes `rival_set` the proposals that join again.
+  void retractJoin(const std::vector<Link>& rival_set);
+
   /// Forgets a proposal (rejected by the join's optimisation).
   void forget(const Link& loop_closure);
   /// Forgets the proposals between `local` and `other` (joined now).
@@ -54,7 +73,15 @@ class SessionJoin {
                   const MapSide& other, const graph::Optimizer& optimizer,
                   GraphDimension dimension);
 
+  std::vector<Link> largestConsistentSet(std::vector<Link>& proposals,
+                                         const memory::Memory& memory, const Link& proposal,
+                                         const MapSide& local, const MapSide& other,
+                                         const graph::Optimizer& optimizer,
+                                         GraphDimension dimension);
+
   std::vector<Link> pending_;
+  std::optional<JoinRecord> join_;
+  std::vector<Link> rivals_;
   std::map<std::pair<Key, Key>, bool> consistency_;  // pairs tested, (older, newer)
 };
 

@@ -188,6 +188,16 @@ void SqliteStorage::Impl::check(const FrameBatch& batch) const {
                  "SqliteStorage::write: session ", batch.new_session->map_id, " already exists");
   }
   const auto known = [&](NodeId id) { return batch_nodes.count(id) > 0 || node_exists(id); };
+  std::set<std::pair<NodeId, NodeId>> removed;
+  for (const auto& [from, to] : batch.removed_links) {
+    const auto pair = std::minmax(from, to);
+    ENGRAM_CHECK(exists("SELECT 1 FROM links WHERE min(from_id, to_id) = ?1 AND "
+                        "max(from_id, to_id) = ?2 AND kind NOT IN ('neighbor', 'merged')",
+                        pair.first, pair.second) &&
+                     removed.insert(pair).second,
+                 "SqliteStorage::write: removed link ", from, " -> ", to,
+                 " is not a stored loop closure");
+  }
   std::set<std::pair<NodeId, NodeId>> batch_links;
   for (const Link& link : batch.new_links) {
     ENGRAM_CHECK(known(link.from) && known(link.to), "SqliteStorage::write: link ", link.from,
@@ -195,9 +205,10 @@ void SqliteStorage::Impl::check(const FrameBatch& batch) const {
     ENGRAM_CHECK(link.from != link.to, "SqliteStorage::write: link of node ", link.from,
                  " with itself");
     const auto pair = std::minmax(link.from, link.to);
-    ENGRAM_CHECK(!exists("SELECT 1 FROM links WHERE min(from_id, to_id) = ?1 AND "
-                         "max(from_id, to_id) = ?2",
-                         pair.first, pair.second) &&
+    ENGRAM_CHECK((removed.count(pair) > 0 ||
+                  !exists("SELECT 1 FROM links WHERE min(from_id, to_id) = ?1 AND "
+                          "max(from_id, to_id) = ?2",
+                          pair.first, pair.second)) &&
                      batch_links.insert(pair).second,
                  "SqliteStorage::write: nodes ", link.from, " and ", link.to,
                  " are already linked");
@@ -360,6 +371,14 @@ void SqliteStorage::Impl::insert(const FrameBatch& batch, const std::vector<Enco
   for (std::size_t i = 0; i < batch.new_nodes.size(); ++i) {
     insertNode(batch.new_nodes[i], encoded[i]);
     if (batch.new_nodes[i].sensor_data) insertSensorData(batch.new_nodes[i], encoded[i]);
+  }
+  Statement& remove_link = statement(
+      "DELETE FROM links WHERE (from_id = ?1 AND to_id = ?2) OR (from_id = ?2 AND to_id = ?1)");
+  for (const auto& [from, to] : batch.removed_links) {
+    const StatementReset reset(remove_link);
+    remove_link.bindInteger(1, from);
+    remove_link.bindInteger(2, to);
+    remove_link.run();
   }
   Statement& insert_link = statement(
       "INSERT INTO links (from_id, to_id, kind, transform, information) "

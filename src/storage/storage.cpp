@@ -35,7 +35,8 @@ std::optional<std::string> NodeRecord::validate() const {
 }
 
 bool FrameBatch::empty() const {
-  return !new_session && new_words.empty() && new_nodes.empty() && new_links.empty() &&
+  return !new_session && new_words.empty() && new_nodes.empty() && removed_links.empty() &&
+         new_links.empty() &&
          node_updates.empty() && word_updates.empty() && !statistics && !resume_state;
 }
 
@@ -90,13 +91,23 @@ void InMemoryStorage::Impl::check(const FrameBatch& batch) const {
                  batch.new_session->map_id, " already exists");
   }
   const auto known = [&](NodeId id) { return nodes.count(id) > 0 || batch_nodes.count(id) > 0; };
+  std::set<std::pair<NodeId, NodeId>> removed;
+  for (const auto& [from, to] : batch.removed_links) {
+    const auto pair = std::minmax(from, to);
+    const auto found = links.find(pair);
+    ENGRAM_CHECK(found != links.end() && found->second.kind != LinkKind::kNeighbor &&
+                     found->second.kind != LinkKind::kMerged && removed.insert(pair).second,
+                 "InMemoryStorage::write: removed link ", from, " -> ", to,
+                 " is not a stored loop closure");
+  }
   std::set<std::pair<NodeId, NodeId>> batch_links;
   for (const Link& link : batch.new_links) {
     ENGRAM_CHECK(known(link.from) && known(link.to), "InMemoryStorage::write: link ", link.from,
                  " -> ", link.to, " to an unknown node");
     ENGRAM_CHECK(link.from != link.to, "InMemoryStorage::write: link of node ", link.from,
                  " with itself");
-    ENGRAM_CHECK(!links.count(pairOf(link)) && batch_links.insert(pairOf(link)).second,
+    ENGRAM_CHECK((!links.count(pairOf(link)) || removed.count(pairOf(link))) &&
+                     batch_links.insert(pairOf(link)).second,
                  "InMemoryStorage::write: nodes ", link.from, " and ", link.to,
                  " are already linked");
   }
@@ -151,6 +162,11 @@ void InMemoryStorage::write(const FrameBatch& batch) {
       data.odometry.reset();
       store.sensor_data[node.record.id] = std::move(data);
     }
+  }
+  for (const auto& [from, to] : batch.removed_links) {
+    store.links.erase(std::minmax(from, to));
+    store.linked[from].erase(to);
+    store.linked[to].erase(from);
   }
   for (const Link& link : batch.new_links) {
     store.links[pairOf(link)] = link;

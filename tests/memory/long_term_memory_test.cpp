@@ -100,6 +100,31 @@ TEST_F(LongTermMemoryTest, EveryNodeIsStoredWhenCommittedAndStaysUpToDate) {
   EXPECT_EQ(storage_.sessions()[0].map_id, 0);
 }
 
+TEST_F(LongTermMemoryTest, ARemovedLoopClosureLeavesTheGraphAndTheStorage) {
+  open(ltmOptions());
+  const NodeId a = place(1);
+  place(2);
+  const NodeId c = place(3);
+  closeLoop(c, a);
+  memory_->commitFrame();
+  ASSERT_EQ(storage_.loadLinks(a).size(), 2U) << "neighbour and loop closure";
+  memory_->takeChangedNodes();
+  memory_->removeLoopClosure(a, c);  // either orientation
+  EXPECT_EQ(memory_->node(a)->links.count(c), 0U);
+  EXPECT_EQ(memory_->node(c)->links.count(a), 0U);
+  EXPECT_EQ(memory_->takeChangedNodes(), (std::set<NodeId>{a, c})) << "the posterior's graph";
+  for (const auto& [node, depth] : memory_->neighborhood(c, 1)) EXPECT_NE(node, a);
+  memory_->commitFrame();
+  EXPECT_EQ(storage_.loadLinks(a).size(), 1U) << "removed with the frame's batch";
+  // Added and removed before the frame is written: nothing reaches the storage.
+  closeLoop(c, a);
+  memory_->removeLoopClosure(c, a);
+  memory_->commitFrame();
+  EXPECT_EQ(storage_.loadLinks(a).size(), 1U);
+  EXPECT_THROW(memory_->removeLoopClosure(a, c), LogicError) << "no loop closure left";
+  EXPECT_THROW(memory_->removeLoopClosure(a, a + 1), LogicError) << "a neighbour link";
+}
+
 TEST_F(LongTermMemoryTest, TransferTakesLowestWeightThenOldestAndSkipsNodesLinkedToStm) {
   MemoryOptions options = ltmOptions();
   options.working_memory_budget = 3;

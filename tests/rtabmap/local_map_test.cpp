@@ -238,6 +238,44 @@ TEST(LocalMap, ALoopClosureTheOthersContradictIsLeftOutOfTheJoin) {
   EXPECT_LT(distance(relative, makePlanarTransform(0.0, 0.2, 0.0)), 0.02);
 }
 
+TEST(LocalMap, AJoinOnAnAliasedPlaceIsUndoneWhenMoreLoopClosuresContradictIt) {
+  TwoSessions sessions;
+  // Three loop closures on an aliased place, 2 m off along the leg and consistent with each
+  // other (as a corridor of repeated posters gives): they join the sessions, wrongly.
+  const Transform aliased = makePlanarTransform(2.0, 0.0, 0.0);
+  EXPECT_TRUE(sessions.step(3, aliased).loop_closure_pending);
+  EXPECT_TRUE(sessions.step(3, aliased).loop_closure_pending);
+  const LocalMapUpdate wrong = sessions.step(3, aliased);
+  ASSERT_EQ(wrong.loop_closures.size(), 3u);
+  for (const Link& link : wrong.loop_closures) sessions.drive.memory().addLoopClosure(link);
+  // The true loop closures that follow contradict the join: rejected, they are its rivals.
+  for (int k = 0; k < 2; ++k) {
+    const LocalMapUpdate rival = sessions.step(3, Transform::Identity());
+    EXPECT_TRUE(rival.loop_closure_rejected) << k;
+    EXPECT_FALSE(rival.join_retracted) << k << ": fewer rivals than the join's 3";
+  }
+  const LocalMapUpdate tie = sessions.step(3, Transform::Identity());
+  EXPECT_FALSE(tie.join_retracted) << "3 rivals against 3: the join stands";
+  // The fourth outnumbers the join: undone.
+  const NodeId node = sessions.drive.drive(1);
+  const Link fourth = sessions.drive.loopClosure(node, node - 10);
+  const LocalMapUpdate undone = sessions.map.update(sessions.drive.memory(), node, fourth,
+                                                    kOptimizer, GraphDimension::k2D, 3);
+  ASSERT_TRUE(undone.join_retracted) << undone.rejection_reason;
+  ASSERT_EQ(undone.retracted_loop_closures.size(), 3u);
+  for (const Link& link : undone.retracted_loop_closures) {
+    EXPECT_TRUE(link.from >= 11 && link.from <= 13) << "the aliased ones: " << link.from;
+    sessions.drive.memory().removeLoopClosure(link.from, link.to);
+  }
+  // Given again, the loop closure joins the sessions on the four that agree.
+  const LocalMapUpdate rejoined = sessions.map.update(sessions.drive.memory(), node, fourth,
+                                                      kOptimizer, GraphDimension::k2D, 3);
+  ASSERT_FALSE(rejoined.loop_closure_rejected) << rejoined.rejection_reason;
+  EXPECT_EQ(rejoined.loop_closures.size(), 4u);
+  const Transform relative = sessions.map.poses().at(1).inverse() * sessions.map.poses().at(11);
+  EXPECT_LT(distance(relative, makePlanarTransform(0.0, 0.2, 0.0)), 0.02);
+}
+
 TEST(LocalMap, JoinsOnTheFirstLoopClosureWhenOneIsEnough) {
   TwoSessions sessions;
   const LocalMapUpdate joined = sessions.step(1, Transform::Identity());

@@ -465,6 +465,31 @@ TYPED_TEST(StorageBackendTest, LinksAreOrientedFromTheAskedNode) {
   EXPECT_TRUE(storage.loadLinks(9).empty());
 }
 
+TYPED_TEST(StorageBackendTest, ARemovedLoopClosureIsGoneAndItsPairCanBeLinkedAgain) {
+  FrameBatch batch;
+  for (NodeId id = 1; id <= 3; ++id) batch.new_nodes.push_back(newNode(makeRecord(id, 1)));
+  batch.new_links = {makeLink(1, 2, LinkKind::kNeighbor),
+                     makeLink(3, 1, LinkKind::kGlobalLoopClosure)};
+  this->write(batch);
+  FrameBatch retract;  // given in either orientation
+  retract.removed_links = {{1, 3}};
+  this->write(retract);
+  Storage& storage = this->storage();
+  ASSERT_EQ(storage.loadLinks(1).size(), 1U) << "the neighbour link stays";
+  EXPECT_TRUE(storage.loadLinks(3).empty());
+  FrameBatch relink;  // the same batch may remove a link and store a new one between the pair
+  const Link again = makeLink(3, 1, LinkKind::kProximityLoopClosure);
+  relink.new_links = {again};
+  this->write(relink);
+  FrameBatch both;
+  both.removed_links = {{3, 1}};
+  const Link third = makeLink(1, 3, LinkKind::kGlobalLoopClosure);
+  both.new_links = {third};
+  this->write(both);
+  ASSERT_EQ(storage.loadLinks(3).size(), 1U);
+  expectSameLink(third.inverse(), storage.loadLinks(3)[0]);
+}
+
 TYPED_TEST(StorageBackendTest, WordsLoadInTheAskedOrder) {
   FrameBatch batch;
   batch.new_words = {makeWord(7), makeWord(3, CV_32FC1), makeWord(12)};
@@ -666,6 +691,8 @@ TYPED_TEST(StorageBackendTest, RefusedBatchesLeaveTheStoreUnchanged) {
          b.word_updates.push_back({1, {1}});
        }},
       {"statistics of a stored frame", [](FrameBatch& b) { b.statistics = makeStatistics(1); }},
+      {"removal of a neighbour link", [](FrameBatch& b) { b.removed_links.emplace_back(2, 1); }},
+      {"removal of a link not stored", [](FrameBatch& b) { b.removed_links.emplace_back(1, 3); }},
   };
   for (const auto& [name, spoil] : refusals) {
     FrameBatch batch = valid();

@@ -140,6 +140,10 @@ class ENGRAM_EXPORT Memory {
   /// the weight: w_newer += w_older, w_older = 0. Preconditions (checked): both nodes in
   /// memory, distinct and not linked yet.
   void addLoopClosure(const Link& link);
+  /// Retracts the loop closure between `a` and `b` (both in RAM; checked), e.g. a session join
+  /// that a larger consensus contradicts; the storage removes it with the frame's batch. The
+  /// weights it moved stay where they are.
+  void removeLoopClosure(NodeId a, NodeId b);
 
   /// Retrieval (notes section 2): walks the graph breadth-first from `hypothesis` (a WM node)
   /// up to retrieval_max_depth, nearest first and most recent first at equal depth, and

@@ -137,6 +137,9 @@ struct FrameBatch {
   std::optional<SessionRecord> new_session;
   std::vector<WordRecord> new_words;
   std::vector<NewNode> new_nodes;
+  /// Loop closures retracted (a session join undone), as (from, to) of a stored link of a
+  /// loop-closure kind; removed before `new_links` are added.
+  std::vector<std::pair<NodeId, NodeId>> removed_links;
   std::vector<Link> new_links;  ///< Stored once per pair; both ends must exist after the batch.
   std::vector<NodeStateUpdate> node_updates;
   std::vector<NodeWordsUpdate> word_updates;
