@@ -4,8 +4,8 @@
 # building with engram-sim (seed 1), then runs engram-experiments:
 #   1. each session mapped alone, T = 700 ms;
 #   2. the five sessions into one database, T = 700 ms, then without T, then with a T this
-#      machine reaches (ENGRAM_DEMO_SCALED_T_MS, default auto: the median frame time without
-#      T) so that the memory management is at work on a map this small;
+#      machine reaches (ENGRAM_DEMO_SCALED_T_MS, default auto: the 90th percentile of the
+#      frame times without T) so that the memory management is at work on a map this small;
 # prints the table, writes engram-report's figures for every database and summary.json, whose
 # path it prints last. About 5 minutes on 2 cores.
 #

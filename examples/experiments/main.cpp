@@ -9,7 +9,8 @@
 //   multi_session:     the sessions one after the other into one database, memory kept, T;
 //   multi_session_no_t: the same without T (the map's processing time grows with it);
 //   multi_session_scaled_t: with --scaled-time-limit-ms, the same with T2, a time limit this
-//                      machine reaches on this map (auto: the median frame time without T),
+//                      machine reaches on this map (auto: the 90th percentile of the frame
+//                      times without T),
 //                      so that the memory management is at work.
 // Each database gets engram-report's figures and summary in a folder beside it; the table is
 // printed, DIR/summary.json holds one object per experiment, and DIR is printed last.
@@ -45,7 +46,7 @@ struct Arguments {
   fs::path out;
   std::vector<std::string> sessions;
   double time_limit_ms = 700.0;  // the paper's T
-  // T2 of the scaled experiment; 0: the median frame time of the experiment without T.
+  // T2 of the scaled experiment; 0: the 90th percentile of the frame times without T.
   std::optional<double> scaled_time_limit_ms;
   engram::RtabmapOptions options;
 };
@@ -56,7 +57,7 @@ void printUsage() {
       "  --out DIR                  databases, reports, summary.json\n"
       "  --time-limit-ms T          the time limit of the experiments with T (default 700)\n"
       "  --scaled-time-limit-ms T2  also the multi-session experiment with T2 (ms, or auto:\n"
-      "                             the median frame time of the experiment without T)\n"
+      "                             the 90th percentile of the frame times without T)\n"
       "  --NAME VALUE               any option of engram-map (e.g. --planar true)\n");
 }
 
@@ -260,11 +261,11 @@ int main(int argc, char** argv) {
         runExperiment("multi_session", arguments.time_limit_ms, false, arguments));
     experiments.push_back(runExperiment("multi_session_no_t", 0.0, false, arguments));
     if (arguments.scaled_time_limit_ms) {
-      // auto: half the frames of the map without T take longer than T2, so the memory
-      // management has to act on most of the run.
+      // auto: a tenth of the frames of the map without T take longer than T2, so the memory
+      // management acts all through the run.
       const double scaled = *arguments.scaled_time_limit_ms > 0.0
                                 ? *arguments.scaled_time_limit_ms
-                                : std::round(experiments.back().percentileMs(0.5));
+                                : std::round(experiments.back().percentileMs(0.9));
       experiments.push_back(runExperiment("multi_session_scaled_t", scaled, false, arguments));
     }
     printTable(experiments);

@@ -87,9 +87,9 @@ void LocalMap::challengeJoin(const memory::Memory& memory, const Link& loop_clos
     if (memory.node(id)->map_id == join->session) session.insert(id);
     if (join->other.count(id)) other.insert(id);
   }
-  const std::vector<Link> rivals = join_.proposeRival(
-      memory, loop_closure, MapSide{&session, &poses}, MapSide{&other, &poses}, optimizer,
-      dimension);
+  const std::vector<Link> rivals =
+      join_.proposeRival(memory, loop_closure, MapSide{&session, &poses}, MapSide{&other, &poses},
+                         optimizer, dimension);
   std::vector<Link> holding;  // the loop closures that hold the join now
   for (const NodeId id : session) {
     for (const auto& [to, link] : memory.node(id)->links) {
@@ -149,10 +149,10 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     result.pose = poses.at(node);
     return result;
   }
-  // The other side of the loop closure: in the same map frame (a part of this map whose
-  // connection runs through LTM) it keeps its poses; in another frame (a session not joined
-  // yet) it joins only on a consensus of loop closures (session_join.hpp), and is first moved
-  // rigidly onto the newest of them.
+  // The other side of the loop closure, when links do not join it to this one yet: it joins
+  // only on a consensus of loop closures (session_join.hpp). In the same map frame (a part of
+  // this map whose connection runs through LTM) it keeps its poses; in another frame (a
+  // session not joined yet) it is first moved rigidly onto the newest loop closure.
   const NodeId target = loop_closure->to;
   std::set<NodeId> nodes = local;
   std::vector<Link> loop_closures{*loop_closure};
@@ -163,17 +163,20 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     std::map<NodeId, Transform> other_poses =
         posesOf(memory, other, poses_, target, Transform::Identity());
     const MapId other_frame = frameOf(other).value_or(memory.node(target)->map_id);
+    // Nothing but the loop closures links the two parts in the graph: one alone would be
+    // satisfied exactly, whatever it says, so the join waits for a consensus, also for a part
+    // of this map cut off by LTM.
+    loop_closures =
+        join_.propose(memory, *loop_closure, MapSide{&local, &poses}, MapSide{&other, &other_poses},
+                      optimizer, dimension, join_min_loop_closures);
+    if (loop_closures.empty()) {
+      result.loop_closure_pending = true;
+      store(poses, local, frame);
+      result.pose = poses.at(node);
+      return result;
+    }
     if (other_frame != frame) {
       joined_frame = other_frame;
-      loop_closures = join_.propose(memory, *loop_closure, MapSide{&local, &poses},
-                                    MapSide{&other, &other_poses}, optimizer, dimension,
-                                    join_min_loop_closures);
-      if (loop_closures.empty()) {
-        result.loop_closure_pending = true;
-        store(poses, local, frame);
-        result.pose = poses.at(node);
-        return result;
-      }
       const Transform correction =
           poses.at(loop_closure->from) * loop_closure->transform * other_poses.at(target).inverse();
       for (auto& [id, pose] : other_poses) pose = correction * pose;
@@ -206,14 +209,12 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     store(poses, local, frame);
     result.pose = poses.at(node);
     // After store(): an undone join gives the other side its frame back.
-    challengeJoin(memory, *loop_closure, local, poses, optimizer, dimension,
-                  join_min_loop_closures, result);
+    challengeJoin(memory, *loop_closure, local, poses, optimizer, dimension, join_min_loop_closures,
+                  result);
     return result;
   }
-  if (joined_frame) {
-    join_.forgetBetween(local, other);
-    join_.recordJoin(newest.map_id, *joined_frame, other);
-  }
+  if (!other.empty()) join_.forgetBetween(local, other);
+  if (joined_frame) join_.recordJoin(newest.map_id, *joined_frame, other);
   result.loop_closures = loop_closures;
   // The optimum is defined up to a rigid motion: TORO fixes the newest node. The map frame
   // stays put instead: the oldest node of this map that was placed before keeps its pose, so

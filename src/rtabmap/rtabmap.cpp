@@ -285,14 +285,14 @@ ProcessResult Rtabmap::Impl::localize(const SensorData& data) {
       frame.scan = data.scan;
       const registration::NodeRegistration registration = registration::registerNodes(
           frame, storedGeometryOf(hypothesis.id),
-          registration::uniqueWordCorrespondences(query.words,
-                                                  memory.node(hypothesis.id)->words),
+          registration::uniqueWordCorrespondences(query.words, memory.node(hypothesis.id)->words),
           options.registration);
       if (registration.accepted()) {
         result.loop_closure_id = hypothesis.id;
         result.loop_closure_registration = registration.result;
         result.pose = map_poses.at(hypothesis.id) * registration.result.transform.inverse();
-        if (data.odometry) localization_correction = *result.pose * data.odometry->T_odom_robot.inverse();
+        if (data.odometry)
+          localization_correction = *result.pose * data.odometry->T_odom_robot.inverse();
       } else {
         result.rejected_loop_closure_id = hypothesis.id;
         result.rejection_reason = registration.result.message;
@@ -364,7 +364,8 @@ void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
                                      const std::optional<Link>& loop, NodeId candidate,
                                      const SensorData& data, ProcessResult& result) {
   const Stopwatch stopwatch;
-  const LocalMapUpdate placed = placeInLocalMap(update.node_id, loop, result.retracted_loop_closures);
+  const LocalMapUpdate placed =
+      placeInLocalMap(update.node_id, loop, result.retracted_loop_closures);
   if (loop && placed.loop_closure_rejected) {
     result.rejected_loop_closure_id = candidate;
     result.rejection_reason = placed.rejection_reason;
@@ -540,7 +541,8 @@ LoopClosureCheck Rtabmap::addLoopClosure(const Link& link) {
       "loop closure " + std::to_string(link.from) + " -> " + std::to_string(link.to);
   if (std::optional<std::string> error = link.validate()) throw DataError(name + ": " + *error);
   if (link.kind != LinkKind::kGlobalLoopClosure && link.kind != LinkKind::kProximityLoopClosure)
-    throw DataError(name + ": kind " + std::string(toString(link.kind)) + ", violated: a loop closure");
+    throw DataError(name + ": kind " + std::string(toString(link.kind)) +
+                    ", violated: a loop closure");
   const memory::Node* from = system.memory.node(link.from);
   const memory::Node* to = system.memory.node(link.to);
   if (from == nullptr || to == nullptr)

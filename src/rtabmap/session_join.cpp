@@ -153,8 +153,7 @@ std::vector<Link> SessionJoin::proposeRival(const memory::Memory& memory, const 
                                             const MapSide& session, const MapSide& other,
                                             const graph::Optimizer& optimizer,
                                             GraphDimension dimension) {
-  return largestConsistentSet(rivals_, memory, loop_closure, session, other, optimizer,
-                              dimension);
+  return largestConsistentSet(rivals_, memory, loop_closure, session, other, optimizer, dimension);
 }
 
 void SessionJoin::recordJoin(MapId session, MapId other_frame, std::set<NodeId> other) {

@@ -73,10 +73,9 @@ class SessionJoin {
                   const MapSide& other, const graph::Optimizer& optimizer,
                   GraphDimension dimension);
 
-  std::vector<Link> largestConsistentSet(std::vector<Link>& proposals,
-                                         const memory::Memory& memory, const Link& proposal,
-                                         const MapSide& local, const MapSide& other,
-                                         const graph::Optimizer& optimizer,
+  std::vector<Link> largestConsistentSet(std::vector<Link>& proposals, const memory::Memory& memory,
+                                         const Link& proposal, const MapSide& local,
+                                         const MapSide& other, const graph::Optimizer& optimizer,
                                          GraphDimension dimension);
 
   std::vector<Link> pending_;
