@@ -25,9 +25,10 @@ namespace engram {
 
 /// Options of the local map of process() (notes section 6) and of joining sessions.
 struct ENGRAM_EXPORT LocalMapOptions {
-  /// A loop closure to another session's map (not joined to the current one yet) is accepted
-  /// only with this many mutually consistent loop closures between the two maps (>= 1; 1
-  /// joins on the first one, as the paper does). Nothing but the loop closures themselves
+  /// A loop closure to a part of the graph that no link joins to the local map yet (another
+  /// session's map, or a part of this one cut off by LTM) is accepted only with this many
+  /// mutually consistent loop closures between the two parts (>= 1; 1 joins on the first one,
+  /// as the paper does). Nothing but the loop closures themselves
   /// fixes two sessions' relative pose, and perceptual aliasing (identical doors, repeated
   /// posters) gives verified loop closures that are wrong; a wrong one that is consistent with
   /// others by chance is rarer the more there are. Default 3 (the temporal consistency of
@@ -85,8 +86,9 @@ struct ProcessResult {
   /// it succeeded: the accepted loop closure's, or the one the local map's graph rejected;
   /// absent in appearance-only mode (neither node has depth: no metric transform).
   std::optional<registration::RegistrationResult> loop_closure_registration;
-  /// A hypothesis that passed the Bayes filter but whose registration failed: no link was
-  /// added; `rejection_reason` says which step failed and why.
+  /// A hypothesis that passed the Bayes filter but was not added: its registration failed,
+  /// the local map's graph contradicted it, or it waits for a consensus to join a part of the
+  /// graph not joined yet; `rejection_reason` says which and why.
   NodeId rejected_loop_closure_id = kInvalidNodeId;
   std::string rejection_reason;
   /// The place with the highest posterior and the hypothesis value (1 - p(virtual place));
@@ -121,7 +123,8 @@ struct ProcessResult {
   /// of that consensus.
   std::vector<Link> loop_closures;
   /// Loop closures this frame removed: the links of a session join that a larger consensus of
-  /// loop closures contradicted (LocalMapOptions); the sessions are then joined on that one.
+  /// loop closures contradicted (LocalMapOptions); that consensus is then proposed to join
+  /// the sessions again (`loop_closures` lists it when it did).
   std::vector<Link> retracted_loop_closures;
   StageTimes times;
 };
@@ -182,8 +185,9 @@ class ENGRAM_EXPORT Rtabmap {
   /// when the optimised graph contradicts it (graph.rejection_sigmas); to another session it
   /// waits for a consensus (LocalMapOptions). An accepted link is written to the LTM at once.
   /// Throws DataError naming the link when it is invalid (Link::validate, a kind other than a
-  /// loop closure, a node not in RAM, nodes already linked), LogicError after close() or when
-  /// the nodes have no odometry (appearance-only mode has no poses to check it against).
+  /// loop closure, a node not in RAM, nodes already linked), LogicError after close(), in
+  /// localization mode, or when the nodes have no odometry (appearance-only mode has no poses
+  /// to check it against).
   LoopClosureCheck addLoopClosure(const Link& link);
   /// Localization mode (on): process() recognises the frame's place among the map's WM nodes
   /// and places the robot in the map, without adding anything to it: no node, word, link or
@@ -191,8 +195,10 @@ class ENGRAM_EXPORT Rtabmap {
   /// hypothesis >= H that registers gives `ProcessResult::loop_closure_id`, the robot's `pose`
   /// (from the global optimisation of the stored map, computed when the mode is switched on)
   /// and `map_to_odometry`, which then places the frames in between by their odometry.
-  /// `node_id` stays kInvalidNodeId. Retrieval from LTM still works around the hypothesis.
-  /// Off (the default) returns to mapping. Throws LogicError after close().
+  /// `node_id` stays kInvalidNodeId. The recognised places are those of the part of the map
+  /// joined to the newest node, among the nodes in WM (no retrieval from LTM in this mode).
+  /// Off (the default) returns to mapping with the posterior the map had, as a new session
+  /// (the odometry since the last mapped frame is not known). Throws LogicError after close().
   void setLocalization(bool enabled);
   bool localization() const;
   /// Starts a new mapping session now (as an odometry reset does): new map id, STM flushed

@@ -8,7 +8,8 @@ namespace engram {
 namespace {
 
 // The nodes in RAM that links join to `start` (merged-node traces excluded).
-std::set<NodeId> componentOf(const memory::Memory& memory, NodeId start) {
+std::set<NodeId> componentOf(const memory::Memory& memory, NodeId start,
+                             const std::set<std::pair<NodeId, NodeId>>& without = {}) {
   std::set<NodeId> reached{start};
   std::deque<NodeId> pending{start};
   while (!pending.empty()) {
@@ -16,6 +17,7 @@ std::set<NodeId> componentOf(const memory::Memory& memory, NodeId start) {
     pending.pop_front();
     for (const auto& [other, link] : memory.node(id)->links) {
       if (link.kind == LinkKind::kMerged || memory.node(other) == nullptr) continue;
+      if (!without.empty() && without.count(std::minmax(id, other))) continue;
       if (reached.insert(other).second) pending.push_back(other);
     }
   }
@@ -81,7 +83,9 @@ void LocalMap::challengeJoin(const memory::Memory& memory, const Link& loop_clos
                              std::size_t join_min_loop_closures, LocalMapUpdate& result) {
   const std::optional<SessionJoin::JoinRecord>& join = join_.lastJoin();
   const memory::Node& from = *memory.node(loop_closure.from);
-  if (!join || join->session != from.map_id || !join->other.count(loop_closure.to)) return;
+  if (!join || join->session != from.map_id || !join->other.count(loop_closure.to) ||
+      !local.count(loop_closure.to))
+    return;
   std::set<NodeId> session, other;
   for (const NodeId id : local) {
     if (memory.node(id)->map_id == join->session) session.insert(id);
@@ -91,13 +95,22 @@ void LocalMap::challengeJoin(const memory::Memory& memory, const Link& loop_clos
       join_.proposeRival(memory, loop_closure, MapSide{&session, &poses}, MapSide{&other, &poses},
                          optimizer, dimension);
   std::vector<Link> holding;  // the loop closures that hold the join now
+  std::set<std::pair<NodeId, NodeId>> cut;
   for (const NodeId id : session) {
     for (const auto& [to, link] : memory.node(id)->links) {
-      if (link.kind != LinkKind::kNeighbor && link.kind != LinkKind::kMerged && other.count(to))
-        holding.push_back(link);
+      if (link.kind == LinkKind::kNeighbor || link.kind == LinkKind::kMerged) continue;
+      // A join link with an end in LTM cannot be retracted from RAM: the join stays.
+      if (join->other.count(to) && memory.node(to) == nullptr) return;
+      if (!other.count(to)) continue;
+      holding.push_back(link);
+      cut.insert(std::minmax(id, to));
     }
   }
-  if (rivals.size() < join_min_loop_closures || rivals.size() <= holding.size()) return;
+  if (holding.empty() || rivals.size() < join_min_loop_closures || rivals.size() <= holding.size())
+    return;
+  // Undone only when retracting those links separates the two sides (no other session or
+  // link still joins them in RAM).
+  if (componentOf(memory, loop_closure.from, cut).count(loop_closure.to)) return;
   for (const NodeId id : join->other) {
     if (frames_.count(id)) frames_[id] = join->other_frame;
   }
@@ -162,7 +175,7 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
     other = componentOf(memory, target);
     std::map<NodeId, Transform> other_poses =
         posesOf(memory, other, poses_, target, Transform::Identity());
-    const MapId other_frame = frameOf(other).value_or(memory.node(target)->map_id);
+    const std::optional<MapId> other_frame = frameOf(other);  // none: never placed
     // Nothing but the loop closures links the two parts in the graph: one alone would be
     // satisfied exactly, whatever it says, so the join waits for a consensus, also for a part
     // of this map cut off by LTM.
@@ -176,7 +189,7 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
       return result;
     }
     if (other_frame != frame) {
-      joined_frame = other_frame;
+      if (other_frame) joined_frame = *other_frame;
       const Transform correction =
           poses.at(loop_closure->from) * loop_closure->transform * other_poses.at(target).inverse();
       for (auto& [id, pose] : other_poses) pose = correction * pose;
@@ -203,6 +216,9 @@ LocalMapUpdate LocalMap::update(const memory::Memory& memory, NodeId node,
   result.optimized = true;
   if (!optimized.rejected_links.empty()) {
     join_.forget(*loop_closure);
+    for (const std::size_t index : optimized.rejected_links) {  // the ones that broke it
+      if (index >= new_links.front()) join_.forget(loop_closures[index - new_links.front()]);
+    }
     result.loop_closure_rejected = true;
     result.rejection_reason =
         "the optimised graph contradicts the loop closure (error above the rejection threshold)";

@@ -493,8 +493,9 @@ std::vector<OptionEntry> graphEntries() {
 std::vector<OptionEntry> localMapEntries() {
   return {
       ENGRAM_OPTION(local_map, join_min_loop_closures, "3",
-                    "Another session's map joins this one with this many mutually consistent "
-                    "loop closures (>= 1; 1 = on the first, as the paper)"),
+                    "A part of the graph not joined to the local map (another session) joins it "
+                    "with this many mutually consistent loop closures (>= 1; 1 = on the first, "
+                    "as the paper)"),
   };
 }
 

@@ -8,6 +8,7 @@
 #include "engram/core/errors.hpp"
 #include "engram/core/log.hpp"
 #include "engram/core/options.hpp"
+#include "engram/graph/components.hpp"
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
 #include "local_map.hpp"
@@ -104,6 +105,8 @@ struct Rtabmap::Impl {
   // Localization mode: the optimised poses of every stored node, and the correction of the
   // odometry found by the last recognised place.
   bool localization = false;
+  std::map<NodeId, double> mapping_posterior;  // the map's, while localizing
+  double mapping_previous_hypothesis_value = 0.0;
   std::map<NodeId, Transform> map_poses;
   std::optional<Transform> localization_correction;
 };
@@ -240,7 +243,7 @@ registration::NodeGeometry Rtabmap::Impl::storedGeometryOf(NodeId id) const {
 // Localization mode: the stages of process() up to the verified hypothesis, on the frame's
 // words looked up in the dictionary; the recognised place gives the robot's pose in the map
 // and the odometry's correction, which places the frames in between. Nothing of the map
-// changes but the posterior and the retrieval of the places around the hypothesis.
+// changes; the posterior the map had is put back when the mode ends (setLocalization).
 ProcessResult Rtabmap::Impl::localize(const SensorData& data) {
   const Stopwatch stopwatch;
   ProcessResult result;
@@ -302,7 +305,6 @@ ProcessResult Rtabmap::Impl::localize(const SensorData& data) {
   if (!result.pose && localization_correction && data.odometry)
     result.pose = *localization_correction * data.odometry->T_odom_robot;
   if (localization_correction) result.map_to_odometry = *localization_correction;
-  retrieveFromLongTermMemory(result);
   result.frames_processed = ++frames_processed;
   result.working_memory_size = memory.workingMemory().size();
   result.short_term_memory_size = memory.shortTermMemory().size();
@@ -372,9 +374,9 @@ void Rtabmap::Impl::optimizeLocalMap(const memory::UpdateResult& update,
   } else if (loop && placed.loop_closure_pending) {
     // Not rejected: it stays a proposal and may join the sessions with later ones.
     result.rejected_loop_closure_id = candidate;
-    result.rejection_reason = "waiting for " +
-                              std::to_string(options.local_map.join_min_loop_closures) +
-                              " consistent loop closures to join another session";
+    result.rejection_reason =
+        "waiting for " + std::to_string(options.local_map.join_min_loop_closures) +
+        " consistent loop closures to join a part of the graph not joined yet";
   } else if (loop) {
     for (const Link& link : placed.loop_closures) memory.addLoopClosure(link);
     result.loop_closures = placed.loop_closures;
@@ -537,6 +539,8 @@ ProcessResult Rtabmap::process(const SensorData& data) {
 LoopClosureCheck Rtabmap::addLoopClosure(const Link& link) {
   Impl& system = *impl_;
   if (system.closed) throw LogicError("Rtabmap::addLoopClosure: the map was closed");
+  if (system.localization)
+    throw LogicError("Rtabmap::addLoopClosure: localization mode changes nothing in the map");
   const std::string name =
       "loop closure " + std::to_string(link.from) + " -> " + std::to_string(link.to);
   if (std::optional<std::string> error = link.validate()) throw DataError(name + ": " + *error);
@@ -554,10 +558,12 @@ LoopClosureCheck Rtabmap::addLoopClosure(const Link& link) {
   const LocalMapUpdate placed =
       system.placeInLocalMap(system.memory.lastNodeId(), link, check.retracted);
   check.pending = placed.loop_closure_pending;
+  if (!check.retracted.empty()) system.memory.commitFrame();  // the removals, written at once
   if (placed.loop_closure_rejected) {
     check.reason = placed.rejection_reason;
   } else if (placed.loop_closure_pending) {
-    check.reason = "waiting for consistent loop closures to join another session";
+    check.reason =
+        "waiting for consistent loop closures to join a part of the graph not joined yet";
   } else {
     for (const Link& added : placed.loop_closures) system.memory.addLoopClosure(added);
     system.memory.commitFrame();
@@ -574,12 +580,25 @@ void Rtabmap::setLocalization(bool enabled) {
   system.localization = enabled;
   system.localization_correction.reset();
   system.map_poses.clear();
-  if (!enabled) return;
-  // The map's frame: the global optimisation of every stored node (the paper's global map).
+  if (!enabled) {
+    // The map's own posterior comes back, and mapping goes on as a new session: the odometry
+    // between the last mapped node and the next frame is not known.
+    system.filter.restore(system.mapping_posterior);
+    system.previous_hypothesis_value = system.mapping_previous_hypothesis_value;
+    system.memory.startNewSession();
+    return;
+  }
+  system.mapping_posterior = system.filter.posterior();
+  system.mapping_previous_hypothesis_value = system.previous_hypothesis_value;
+  // The map's frame: the global optimisation of every stored node (the paper's global map),
+  // the part joined to the newest node (other sessions keep their own odometry frames).
   system.memory.flushStorage();
   const PoseGraph graph = graph::loadStoredGraph(*system.storage);
-  if (!graph.poses.empty())
-    system.map_poses = graph::optimizeGlobalGraph(graph, *system.optimizer).poses;
+  if (graph.poses.empty()) return;
+  const std::map<NodeId, Transform> poses =
+      graph::optimizeGlobalGraph(graph, *system.optimizer).poses;
+  for (const NodeId id : graph::connectedComponent(graph, graph::newestNode(graph)))
+    system.map_poses.emplace(id, poses.at(id));
 }
 
 bool Rtabmap::localization() const {
@@ -599,6 +618,10 @@ void Rtabmap::close() {
   Impl& system = *impl_;
   if (system.closed) return;
   system.closed = true;
+  if (system.localization) {  // the map resumes as it was mapped, not as it was localized in
+    system.filter.restore(system.mapping_posterior);
+    system.previous_hypothesis_value = system.mapping_previous_hypothesis_value;
+  }
   storage::ResumeState state;
   state.posterior = system.filter.posterior();
   state.last_loop_closure_id = system.memory.lastLoopClosureId();

@@ -93,7 +93,8 @@ bool SessionJoin::consistent(const memory::Memory& memory, const Link& a, const 
     cycle.links.push_back(b);
     agrees = optimizer.optimize(cycle, a.from, {cycle.links.size() - 1}).rejected_links.empty();
   }
-  consistency_.emplace(key, agrees);
+  // No path in RAM now is no verdict: a retrieval may bring it back.
+  if (!local_path.empty() && !other_path.empty()) consistency_.emplace(key, agrees);
   return agrees;
 }
 
@@ -110,8 +111,10 @@ std::vector<Link> SessionJoin::largestConsistentSet(std::vector<Link>& proposals
   };
   proposals.erase(std::remove_if(proposals.begin(), proposals.end(),
                                  [&](const Link& link) {
-                                   return !in_ram(link) ||
-                                          (link.from == proposal.from && link.to == proposal.to);
+                                   const bool gone = !in_ram(link) || (link.from == proposal.from &&
+                                                                       link.to == proposal.to);
+                                   if (gone) forgetVerdicts({link.from, link.to});
+                                   return gone;
                                  }),
                   proposals.end());
   proposals.push_back(proposal);
@@ -121,6 +124,7 @@ std::vector<Link> SessionJoin::largestConsistentSet(std::vector<Link>& proposals
   for (const Link& link : proposals) {
     if (local.nodes->count(link.from) && other.nodes->count(link.to)) between.push_back(&link);
   }
+  if (between.empty() || between.back() != &proposals.back()) return {};
   const std::size_t newest = between.size() - 1;
   std::vector<std::set<std::size_t>> adjacent(between.size());
   for (std::size_t i = 0; i < between.size(); ++i) {
@@ -167,6 +171,17 @@ void SessionJoin::retractJoin(const std::vector<Link>& rival_set) {
   for (const Link& link : rival_set) {
     forget(link);
     pending_.push_back(link);
+  }
+}
+
+// A proposal replaced (its pair proposed again, with another transform) or gone.
+void SessionJoin::forgetVerdicts(const Key& proposal) {
+  for (auto it = consistency_.begin(); it != consistency_.end();) {
+    if (it->first.first == proposal || it->first.second == proposal) {
+      it = consistency_.erase(it);
+    } else {
+      ++it;
+    }
   }
 }
 

@@ -73,6 +73,7 @@ class SessionJoin {
                   const MapSide& other, const graph::Optimizer& optimizer,
                   GraphDimension dimension);
 
+  void forgetVerdicts(const Key& proposal);
   std::vector<Link> largestConsistentSet(std::vector<Link>& proposals, const memory::Memory& memory,
                                          const Link& proposal, const MapSide& local,
                                          const MapSide& other, const graph::Optimizer& optimizer,

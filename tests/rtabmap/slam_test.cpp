@@ -14,6 +14,7 @@
 
 #include "engram/core/errors.hpp"
 #include "engram/eval/trajectory_evaluation.hpp"
+#include "engram/graph/components.hpp"
 #include "engram/io/tum_rgbd.hpp"
 #include "engram/rtabmap.hpp"
 #include "engram/sim/world.hpp"
@@ -287,7 +288,9 @@ TEST(SimulatedSessions, TwoSessionsAreJoinedWithoutFalseLoopClosures) {
   std::sort(ground_truth.begin(), ground_truth.end(),
             [](auto& a, auto& b) { return a.stamp < b.stamp; });
   const eval::AteResult ate = eval::absoluteTrajectoryError(ground_truth, estimate);
-  EXPECT_EQ(ate.pairs.size(), optimized.poses.size()) << "one global map";
+  EXPECT_EQ(graph::connectedComponent(graph, graph::newestNode(graph)).size(), truth.size())
+      << "one global map";
+  EXPECT_EQ(ate.pairs.size(), optimized.poses.size());
   // Session 1 never revisits its own places, so its odometry drift stays in the map (0.55 m
   // measured); the bound is the loop-closure criteria's 1 m.
   EXPECT_LT(ate.translation.rmse, 1.0);

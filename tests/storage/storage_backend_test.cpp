@@ -477,11 +477,11 @@ TYPED_TEST(StorageBackendTest, ARemovedLoopClosureIsGoneAndItsPairCanBeLinkedAga
   Storage& storage = this->storage();
   ASSERT_EQ(storage.loadLinks(1).size(), 1U) << "the neighbour link stays";
   EXPECT_TRUE(storage.loadLinks(3).empty());
-  FrameBatch relink;  // the same batch may remove a link and store a new one between the pair
+  FrameBatch relink;  // the pair of a removed link can be linked again
   const Link again = makeLink(3, 1, LinkKind::kProximityLoopClosure);
   relink.new_links = {again};
   this->write(relink);
-  FrameBatch both;
+  FrameBatch both;  // and one batch may remove a link and store a new one between the pair
   both.removed_links = {{3, 1}};
   const Link third = makeLink(1, 3, LinkKind::kGlobalLoopClosure);
   both.new_links = {third};
