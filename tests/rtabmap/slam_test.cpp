@@ -218,6 +218,70 @@ TEST_F(SimulatedSlam, LocalizationModeRecognisesPlacesAndAddsNothing) {
   EXPECT_EQ(stored.loadNode(graph.poses.rbegin()->first + 1), std::nullopt);
 }
 
+// A wrong join undone through the facade: three consistent loop closures that put session 2
+// 3 m off join it there; four true ones then outnumber them, the join is retracted from the
+// memory and the database, and the sessions join again on the true ones.
+TEST_F(SimulatedSlam, AWrongJoinIsUndoneAndRemovedFromTheDatabase) {
+  const std::string database = folder_.file("map.db");
+  std::map<NodeId, Transform> truth;
+  std::vector<NodeId> first, second;
+  Rtabmap rtabmap(optionsFor(database));
+  for (int number : {1, 2}) {
+    const io::TumRgbdDataset frames = session(number);
+    for (std::size_t k = 0; k < 20; ++k) {
+      const SensorData frame = frames.frame(k);
+      const NodeId node = rtabmap.process(frame).node_id;
+      if (truth.emplace(node, *frame.ground_truth).second)
+        (number == 1 ? first : second).push_back(node);
+    }
+  }
+  ASSERT_GE(first.size(), 8u);
+  ASSERT_GE(second.size(), 8u);
+  for (const NodeId id : first) ASSERT_EQ(rtabmap.memory().node(id)->links.count(second[0]), 0u);
+  // Loop closures from session 2's nodes to session 1's, as registration would measure them
+  // with session 1 seen through `shift` (a world offset: an aliased place, consistently).
+  const auto loop = [&](std::size_t k, const Transform& shift) {
+    Link link;
+    link.from = second[second.size() - 1 - k];
+    link.to = first[k];
+    link.kind = LinkKind::kGlobalLoopClosure;
+    link.transform = truth.at(link.from).inverse() * shift * truth.at(link.to);
+    link.information = Matrix6d::Identity() * 1e4;  // 1 cm, 0.01 rad
+    return link;
+  };
+  const Transform aliased = makePlanarTransform(3.0, 0.0, 0.0);
+  EXPECT_TRUE(rtabmap.addLoopClosure(loop(0, aliased)).pending);
+  EXPECT_TRUE(rtabmap.addLoopClosure(loop(1, aliased)).pending);
+  const LoopClosureCheck wrong = rtabmap.addLoopClosure(loop(2, aliased));
+  ASSERT_TRUE(wrong.accepted) << wrong.reason;
+  ASSERT_EQ(wrong.added.size(), 3u) << "joined, wrongly";
+  for (std::size_t k = 3; k < 6; ++k) {
+    const LoopClosureCheck rival = rtabmap.addLoopClosure(loop(k, Transform::Identity()));
+    EXPECT_FALSE(rival.accepted) << k << ": the wrong join contradicts it";
+    EXPECT_TRUE(rival.retracted.empty()) << k;
+  }
+  const LoopClosureCheck undone = rtabmap.addLoopClosure(loop(6, Transform::Identity()));
+  EXPECT_EQ(undone.retracted.size(), 3u) << undone.reason;
+  ASSERT_TRUE(undone.accepted) << undone.reason;
+  EXPECT_EQ(undone.added.size(), 4u) << "joined again on the true ones";
+  rtabmap.close();
+
+  storage::SqliteStorageOptions read_only;
+  read_only.read_only = true;
+  const storage::SqliteStorage stored(database, read_only);
+  std::size_t between = 0;
+  for (const NodeId id : second) {
+    for (const Link& link : stored.loadLinks(id)) {
+      if (link.kind != LinkKind::kGlobalLoopClosure) continue;
+      ++between;
+      const Transform error =
+          (truth.at(link.from).inverse() * truth.at(link.to)).inverse() * link.transform;
+      EXPECT_LT(error.translation().norm(), 0.01) << link.from << " -> " << link.to;
+    }
+  }
+  EXPECT_EQ(between, 4u) << "the wrong links left the database";
+}
+
 TEST_F(SimulatedSlam, AnInvalidInjectedLoopClosureIsADataErrorNamingIt) {
   Rtabmap rtabmap(optionsFor(""));
   const io::TumRgbdDataset frames = session(1);
