@@ -149,3 +149,9 @@ engram_add_test(report report)
 target_link_libraries(engram_report_test PRIVATE engram::sim)
 engram_add_test(rtabmap slam)
 target_link_libraries(engram_slam_test PRIVATE engram::sim)
+# The first two simulated sessions in full: end to end, too long for the sanitizer pass.
+add_executable(engram_simulated_sessions_test rtabmap/simulated_sessions_test.cpp)
+target_link_libraries(engram_simulated_sessions_test PRIVATE engram::engram engram::sim engram_testing
+                                                             GTest::gtest_main engram_project_options)
+gtest_discover_tests(engram_simulated_sessions_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "rtabmap."
+                     PROPERTIES LABELS end_to_end)
