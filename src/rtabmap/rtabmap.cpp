@@ -27,6 +27,16 @@ class Stopwatch {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
+// The pixels and 3D points of a signature, for registration (the caller sets its camera).
+registration::VisualFrame visualFrameOf(const std::vector<cv::KeyPoint>& keypoints,
+                                        const std::vector<Eigen::Vector3f>& points) {
+  registration::VisualFrame frame;
+  for (const cv::KeyPoint& keypoint : keypoints)
+    frame.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
+  frame.points = points;
+  return frame;
+}
+
 std::unique_ptr<storage::Storage> requireWritable(std::unique_ptr<storage::Storage> ltm) {
   ENGRAM_CHECK(ltm != nullptr, "Rtabmap: the long-term memory is null");
   ENGRAM_CHECK(!ltm->readOnly(), "Rtabmap: the long-term memory ", ltm->describe(),
@@ -90,6 +100,9 @@ struct Rtabmap::Impl {
                                  std::vector<Link>& retracted);
   registration::NodeGeometry storedGeometryOf(NodeId id) const;
   ProcessResult localize(const SensorData& data);
+  std::map<NodeId, double> likelihoodOverWorkingMemory(
+      const std::map<dictionary::WordId, int>& words, bool bad, std::size_t total_nodes) const;
+  void finishFrame(double frame_time_ms, ProcessResult& result);
 
   RtabmapOptions options;
   std::unique_ptr<storage::Storage> storage;  // declared before memory: outlives it
@@ -150,26 +163,33 @@ std::map<NodeId, double> Rtabmap::Impl::computeLikelihood(NodeId query,
                                                           ProcessResult& result) const {
   const Stopwatch stopwatch;
   const memory::Node& node = *memory.node(query);
+  std::map<NodeId, double> likelihood =
+      likelihoodOverWorkingMemory(node.word_counts, node.bad, memory.size());
+  result.times.likelihood_ms = stopwatch.elapsedMs();
+  return likelihood;
+}
+
+// The adjusted likelihood of the non-bad WM nodes for a signature of `words` (notes section
+// 4); empty when the signature is bad or WM has no candidate. `total_nodes` is N, the
+// signature's own node included.
+std::map<NodeId, double> Rtabmap::Impl::likelihoodOverWorkingMemory(
+    const std::map<dictionary::WordId, int>& words, bool bad, std::size_t total_nodes) const {
   std::vector<NodeId> candidates;
-  if (!node.bad) {
+  if (!bad) {
     for (NodeId id : memory.workingMemory()) {
       if (!memory.node(id)->bad) candidates.push_back(id);
     }
   }
-  std::map<NodeId, double> likelihood;
-  if (!candidates.empty()) {
-    loop::LikelihoodInput input;
-    input.query_words = &node.word_counts;
-    input.candidates = &candidates;
-    input.references = [this](dictionary::WordId word) -> const dictionary::WordReferences& {
-      return memory.dictionary().references(word);
-    };
-    input.word_count = [this](NodeId id) { return memory.node(id)->wordCount(); };
-    input.total_nodes = memory.size();
-    likelihood = loop::adjustLikelihood(loop::computeRawLikelihood(options.loop.likelihood, input));
-  }
-  result.times.likelihood_ms = stopwatch.elapsedMs();
-  return likelihood;
+  if (candidates.empty()) return {};
+  loop::LikelihoodInput input;
+  input.query_words = &words;
+  input.candidates = &candidates;
+  input.references = [this](dictionary::WordId word) -> const dictionary::WordReferences& {
+    return memory.dictionary().references(word);
+  };
+  input.word_count = [this](NodeId id) { return memory.node(id)->wordCount(); };
+  input.total_nodes = total_nodes;
+  return loop::adjustLikelihood(loop::computeRawLikelihood(options.loop.likelihood, input));
 }
 
 // Returns false when the frame has no likelihood (bad signature, empty WM): no detection then.
@@ -219,9 +239,7 @@ registration::NodeGeometry Rtabmap::Impl::geometryOf(NodeId id, const SensorData
   if (id != update.node_id || update.merged) return storedGeometryOf(id);
   const memory::Node& node = *memory.node(id);
   registration::NodeGeometry geometry;
-  for (const cv::KeyPoint& keypoint : node.keypoints)
-    geometry.visual.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
-  geometry.visual.points = node.points;
+  geometry.visual = visualFrameOf(node.keypoints, node.points);
   geometry.visual.camera = data.camera;
   geometry.scan = data.scan;
   return geometry;
@@ -230,9 +248,7 @@ registration::NodeGeometry Rtabmap::Impl::geometryOf(NodeId id, const SensorData
 registration::NodeGeometry Rtabmap::Impl::storedGeometryOf(NodeId id) const {
   const memory::Node& node = *memory.node(id);
   registration::NodeGeometry geometry;
-  for (const cv::KeyPoint& keypoint : node.keypoints)
-    geometry.visual.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
-  geometry.visual.points = node.points;
+  geometry.visual = visualFrameOf(node.keypoints, node.points);
   if (std::optional<SensorData> stored = storage->loadSensorData(id)) {
     geometry.visual.camera = stored->camera;
     geometry.scan = std::move(stored->scan);
@@ -254,36 +270,16 @@ ProcessResult Rtabmap::Impl::localize(const SensorData& data) {
   const bool bad = static_cast<double>(query.words.size()) <
                    options.memory.bad_signature_ratio * options.features.max_features;
   result.bad_signature = bad;
-  std::vector<NodeId> candidates;
-  if (!bad) {
-    for (NodeId id : memory.workingMemory()) {
-      if (!memory.node(id)->bad) candidates.push_back(id);
-    }
-  }
-  if (!candidates.empty()) {
-    loop::LikelihoodInput input;
-    input.query_words = &query.counts;
-    input.candidates = &candidates;
-    input.references = [this](dictionary::WordId word) -> const dictionary::WordReferences& {
-      return memory.dictionary().references(word);
-    };
-    input.word_count = [this](NodeId id) { return memory.node(id)->wordCount(); };
-    input.total_nodes = memory.size() + 1;
-    const std::map<NodeId, double> likelihood =
-        loop::adjustLikelihood(loop::computeRawLikelihood(options.loop.likelihood, input));
-    const loop::NeighborhoodFunction neighborhood = [this](NodeId id, int max_depth) {
-      return memory.neighborhood(id, max_depth);
-    };
-    filter.update(memory.workingMemory(), likelihood, neighborhood, memory.takeChangedNodes());
+  const std::map<NodeId, double> likelihood =
+      likelihoodOverWorkingMemory(query.counts, bad, memory.size() + 1);
+  if (updatePosterior(likelihood, result)) {
     const loop::Hypothesis hypothesis = loop::selectHypothesis(filter.posterior());
     result.hypothesis_id = hypothesis.id;
     result.hypothesis_value = hypothesis.value;
     if (hypothesis.id != kInvalidNodeId && hypothesis.value >= options.loop.loop_threshold &&
         map_poses.count(hypothesis.id)) {
       registration::NodeGeometry frame;
-      for (const cv::KeyPoint& keypoint : features.keypoints)
-        frame.visual.pixels.emplace_back(keypoint.pt.x, keypoint.pt.y);
-      frame.visual.points = features.points;
+      frame.visual = visualFrameOf(features.keypoints, features.points);
       frame.visual.camera = data.camera;
       frame.scan = data.scan;
       const registration::NodeRegistration registration = registration::registerNodes(
@@ -305,13 +301,18 @@ ProcessResult Rtabmap::Impl::localize(const SensorData& data) {
   if (!result.pose && localization_correction && data.odometry)
     result.pose = *localization_correction * data.odometry->T_odom_robot;
   if (localization_correction) result.map_to_odometry = *localization_correction;
+  finishFrame(stopwatch.elapsedMs(), result);
+  return result;
+}
+
+// The counts and sizes every ProcessResult ends with.
+void Rtabmap::Impl::finishFrame(double frame_time_ms, ProcessResult& result) {
   result.frames_processed = ++frames_processed;
   result.working_memory_size = memory.workingMemory().size();
   result.short_term_memory_size = memory.shortTermMemory().size();
   result.dictionary_size = memory.dictionary().size();
   result.long_term_memory_size = memory.longTermMemorySize();
-  result.times.total_ms = stopwatch.elapsedMs();
-  return result;
+  result.times.total_ms = frame_time_ms;
 }
 
 // Notes section 5: a candidate becomes a link only when the two nodes' geometry agrees. When
@@ -527,12 +528,7 @@ ProcessResult Rtabmap::process(const SensorData& data) {
   system.transferToLongTermMemory(stopwatch.elapsedMs(), result);
   system.saveFrame(data, stopwatch.elapsedMs(), result);
 
-  result.frames_processed = ++system.frames_processed;
-  result.working_memory_size = system.memory.workingMemory().size();
-  result.short_term_memory_size = system.memory.shortTermMemory().size();
-  result.dictionary_size = system.memory.dictionary().size();
-  result.long_term_memory_size = system.memory.longTermMemorySize();
-  result.times.total_ms = stopwatch.elapsedMs();
+  system.finishFrame(stopwatch.elapsedMs(), result);
   return result;
 }
 
