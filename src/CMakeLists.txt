@@ -81,6 +81,7 @@ target_sources(engram PRIVATE
   rtabmap/local_map.cpp
   rtabmap/session_join.cpp
   rtabmap/localization.cpp
+  rtabmap/proximity.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"

@@ -5,10 +5,11 @@
 //              [--NAME VALUE]...
 //              [--export DIR] [-q] [--print-options] SESSION_DIR...
 //
-// Each SESSION_DIR is a TUM RGB-D folder with odometry (as engram-sim writes them: rgb/,
+// Each SESSION is a TUM RGB-D folder with odometry (as engram-sim writes them: rgb/,
 // depth/, rgb.txt, depth.txt, odometry.txt, optional laser.txt and groundtruth.txt,
-// calibration.txt); each starts a new session of the map, and a database that already holds a
-// map is continued. --localization localizes the frames in the database's map instead, adding
+// calibration.txt) or a CARMEN log (laser-only mapping: its laser lines with odometry, one
+// frame every --min-translation / --min-rotation of odometry); each starts a new session of
+// the map, and a database that already holds a map is continued. --localization localizes the frames in the database's map instead, adding
 // nothing to it (Rtabmap::setLocalization), and prints how many were localized. --realtime paces the frames at their recorded stamps (as fast as possible
 // by default). --export DIR writes the optimised global map: poses.txt (TUM, the nodes joined
 // to the newest one), graph.g2o (every node and link, optimised), and the report of
@@ -24,15 +25,19 @@
 #include <engram/report/report.hpp>
 #include <engram/rtabmap.hpp>
 
+#include "sessions.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <utility>
@@ -47,6 +52,7 @@ struct UsageError : std::runtime_error {
 struct Arguments {
   std::vector<std::string> sessions;
   std::optional<std::string> export_folder;
+  mapping::MotionFilter motion_filter;
   bool realtime = false;
   bool localization = false;
   bool quiet = false;
@@ -61,11 +67,22 @@ void printUsage() {
       "  --realtime          pace the frames at their recorded stamps\n"
       "  --localization      localize in the database's map, adding nothing to it\n"
       "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
-      "  --export DIR        write poses.txt, graph.g2o and the report of the global map\n"
+      "  --export DIR        write poses.txt, trajectory.txt, graph.g2o and the report of the\n"
+      "                      global map\n"
+      "  --min-translation M CARMEN logs: process a frame every M metres of odometry (0.5)\n"
+      "  --min-rotation R    ... or every R radians (0.5)\n"
       "  -q                  no progress line\n"
       "  --config FILE.ini   read options from an INI file (see --print-options)\n"
       "  --NAME VALUE        set any option by its command-line name (after --config)\n"
       "  --print-options     print every option with its value and exit\n");
+}
+
+double parseNonNegative(const std::string& name, const std::string& text) {
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value) || value < 0.0)
+    throw UsageError(name + " " + text + ": expected a number >= 0");
+  return value;
 }
 
 // Options are applied in order: defaults, --config, then each --NAME VALUE.
@@ -94,6 +111,10 @@ Arguments parseArguments(int argc, char** argv) {
       config_path = value();
     } else if (argument == "--export") {
       arguments.export_folder = value();
+    } else if (argument == "--min-translation") {
+      arguments.motion_filter.min_translation = parseNonNegative(argument, value());
+    } else if (argument == "--min-rotation") {
+      arguments.motion_filter.min_rotation = parseNonNegative(argument, value());
     } else if (argument == "--db") {
       settings.emplace_back("--database-path", value());
     } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
@@ -104,7 +125,14 @@ Arguments parseArguments(int argc, char** argv) {
       arguments.sessions.push_back(argument);
     }
   }
-  if (config_path) arguments.options = engram::readOptionsIni(*config_path);
+  // Laser-only mapping closes loops by proximity ICP on a planar robot: those are its
+  // defaults, which --config and --NAME VALUE can still change.
+  if (std::any_of(arguments.sessions.begin(), arguments.sessions.end(), mapping::isCarmenLog)) {
+    arguments.options.registration.planar = true;
+    arguments.options.local_map.proximity_loop_closures = true;
+    arguments.options.local_map.icp_odometry_refinement = true;
+  }
+  if (config_path) arguments.options = engram::readOptionsIni(*config_path, arguments.options);
   for (const auto& [name, text] : settings) engram::setOption(arguments.options, name, text);
   engram::requireValid(arguments.options);
   if (arguments.print_options) return arguments;
@@ -136,9 +164,21 @@ class Progress {
   clock::time_point start_ = clock::now();
 };
 
-// The optimised global map: poses of the nodes joined to the newest one, the whole graph, and
-// the report (figures, occupancy grid, point cloud, summary).
-void exportMap(engram::Rtabmap& rtabmap, const std::string& folder) {
+// Where an input frame is: its node (the one it made, was merged into, or, when the motion
+// filter skipped it, the last processed frame's) and the odometry of both, so that the frame
+// is placed as pose(node) * odometry(node)^-1 * odometry(frame).
+struct FramePlacement {
+  double stamp = 0.0;
+  engram::NodeId node = engram::kInvalidNodeId;
+  engram::Transform node_odometry = engram::Transform::Identity();
+  engram::Transform odometry = engram::Transform::Identity();
+};
+
+// The optimised global map: poses of the nodes joined to the newest one, every input frame
+// placed by its node, the whole graph, and the report (figures, occupancy grid, point cloud,
+// summary).
+void exportMap(engram::Rtabmap& rtabmap, const std::vector<FramePlacement>& frames,
+               const std::string& folder) {
   std::filesystem::create_directories(folder);
   engram::PoseGraph graph;
   const engram::graph::OptimizationResult optimized = rtabmap.optimizeGlobalMap(&graph);
@@ -157,6 +197,20 @@ void exportMap(engram::Rtabmap& rtabmap, const std::string& folder) {
   std::sort(poses.begin(), poses.end(),
             [](const auto& a, const auto& b) { return a.stamp < b.stamp; });
   engram::io::writeTumTrajectory(poses, (std::filesystem::path(folder) / "poses.txt").string());
+  std::set<engram::NodeId> joined;
+  if (!graph.poses.empty()) {
+    for (const engram::NodeId id :
+         engram::graph::connectedComponent(graph, engram::graph::newestNode(graph)))
+      joined.insert(id);
+  }
+  engram::io::Trajectory trajectory;
+  for (const FramePlacement& frame : frames) {
+    if (!joined.count(frame.node)) continue;
+    trajectory.push_back({frame.stamp, optimized.poses.at(frame.node) *
+                                           frame.node_odometry.inverse() * frame.odometry});
+  }
+  engram::io::writeTumTrajectory(trajectory,
+                                 (std::filesystem::path(folder) / "trajectory.txt").string());
   engram::report::ReportOptions options;
   options.optimizer = rtabmap.options().graph;
   engram::report::writeReport(rtabmap.storage(), folder, options);
@@ -171,32 +225,52 @@ int main(int argc, char** argv) {
       std::fputs(engram::formatOptions(arguments.options).c_str(), stdout);
       return 0;
     }
-    std::vector<engram::io::TumRgbdDataset> sessions;
+    std::vector<mapping::Session> sessions;
     std::size_t total = 0;
-    for (const std::string& folder : arguments.sessions) {
-      sessions.emplace_back(folder);
-      total += sessions.back().size();
+    for (const std::string& path : arguments.sessions) {
+      sessions.emplace_back(path, arguments.motion_filter);
+      total += sessions.back().processedCount();
     }
     engram::Rtabmap rtabmap(arguments.options);
     rtabmap.setLocalization(arguments.localization);
     Progress progress(total, !arguments.quiet);
-    std::size_t done = 0, loop_closures = 0, rejected = 0;
+    std::size_t done = 0, loop_closures = 0, proximity = 0, rejected = 0, refined = 0;
+    std::vector<FramePlacement> placements;
     double max_ms = 0.0;
     const auto start = std::chrono::steady_clock::now();
-    for (const engram::io::TumRgbdDataset& session : sessions) {
+    for (const mapping::Session& session : sessions) {
       // No-op before the first frame of a map; in localization, forgets the odometry's
       // correction (each session's odometry starts again).
       rtabmap.startNewSession();
       const auto session_start = std::chrono::steady_clock::now();
+      const double first_stamp = session.size() > 0 ? session.frame(0).stamp : 0.0;
+      bool placed = false;  // a frame of this session made a node
       for (std::size_t k = 0; k < session.size(); ++k) {
         const engram::SensorData frame = session.frame(k);
+        if (!session.processed(k)) {
+          if (placed && frame.odometry) {
+            FramePlacement skipped = placements.back();
+            skipped.stamp = frame.stamp;
+            skipped.odometry = frame.odometry->T_odom_robot;
+            placements.push_back(skipped);
+          }
+          continue;
+        }
         if (arguments.realtime && k > 0) {
-          const double due = frame.stamp - session.frame(0).stamp;
+          const double due = frame.stamp - first_stamp;
           std::this_thread::sleep_until(session_start + std::chrono::duration<double>(due));
         }
         const engram::ProcessResult result = rtabmap.process(frame);
         ++done;
+        if (const engram::memory::Node* node = rtabmap.memory().node(result.node_id);
+            node != nullptr && node->odometry_pose && frame.odometry) {
+          placements.push_back(
+              {frame.stamp, result.node_id, *node->odometry_pose, frame.odometry->T_odom_robot});
+          placed = true;
+        }
         loop_closures += result.loop_closure_id != engram::kInvalidNodeId;
+        proximity += result.proximity_loop_closures.size();
+        refined += result.odometry_refined;
         rejected += result.rejected_loop_closure_id != engram::kInvalidNodeId;
         max_ms = std::max(max_ms, result.times.total_ms);
         progress.update(done, result);
@@ -206,11 +280,17 @@ int main(int argc, char** argv) {
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf(
-        "%zu frames in %zu sessions, %.1f s (%.1f frames/s), max %.0f ms per frame; %zu "
-        "%s, %zu candidates rejected\n",
-        done, sessions.size(), seconds, static_cast<double>(done) / seconds, max_ms, loop_closures,
+        "%zu frames in %zu sessions, %.1f s (%.1f frames/s, %.1f ms per frame), max %.0f ms "
+        "per frame; %zu %s, %zu candidates rejected",
+        done, sessions.size(), seconds, static_cast<double>(done) / seconds,
+        done > 0 ? 1000.0 * seconds / static_cast<double>(done) : 0.0, max_ms, loop_closures,
         arguments.localization ? "frames localized" : "loop closures accepted", rejected);
-    if (arguments.export_folder) exportMap(rtabmap, *arguments.export_folder);
+    if (!arguments.localization && arguments.options.local_map.proximity_loop_closures)
+      std::printf(", %zu proximity loop closures", proximity);
+    if (!arguments.localization && arguments.options.local_map.icp_odometry_refinement)
+      std::printf(", %zu odometry links refined by ICP", refined);
+    std::printf("\n");
+    if (arguments.export_folder) exportMap(rtabmap, placements, *arguments.export_folder);
     rtabmap.close();
     std::printf("%s\n", arguments.options.storage.database_path.c_str());
     if (arguments.export_folder) std::printf("%s\n", arguments.export_folder->c_str());

@@ -35,6 +35,31 @@ struct ENGRAM_EXPORT LocalMapOptions {
   /// ORB-SLAM's loop detection, here checked geometrically, as in PCM).
   int join_min_loop_closures = 3;
 
+  /// Proximity loop closures (notes section 5, the reference implementation's proximity by
+  /// space): after each frame, the new node's laser scan is registered by 2D ICP
+  /// (registration.icp) against the scan of the nearest node of another pass through the
+  /// neighbourhood, started from their relative pose in the local map; an ICP that converges
+  /// becomes a kProximityLoopClosure, checked by the local map's graph test like any other. This
+  /// is what closes loops without images (laser-only mapping). Needs odometry and scans on both
+  /// nodes; default false (the paper's system detects loops by appearance only).
+  bool proximity_loop_closures = false;
+  /// Candidates lie within this distance of the new node in the local map, metres (> 0;
+  /// default 10, the notes' and RTAB-Map's RGBD/LocalRadius).
+  double proximity_radius = 10.0;
+  /// ... and their heading differs from the new node's by at most this angle, radians: a laser
+  /// sees a place from roughly the same side only (> 0; default pi/4, RTAB-Map's
+  /// RGBD/ProximityAngle of 45 degrees).
+  double proximity_max_angle = 0.7853981633974483;
+  /// Registrations tried per frame, nearest pass first (>= 1; default 1). A pass is a run of
+  /// consecutive nodes of one session within the radius; the current pass (the run that
+  /// reaches the new node) is left out: the odometry links it already.
+  int proximity_max_candidates = 1;
+  /// Replace the odometry of each neighbour link by the 2D ICP of the two nodes' scans,
+  /// started from the odometry (RTAB-Map's RGBD/NeighborLinkRefining): wheel odometry drifts
+  /// within metres, the scans do not. A registration that fails keeps the odometry. Needs
+  /// scans and odometry on both nodes; default false, as the reference.
+  bool icp_odometry_refinement = false;
+
   std::optional<std::string> validate() const;
 };
 
@@ -61,11 +86,13 @@ struct ENGRAM_EXPORT RtabmapOptions {
 struct StageTimes {
   double features_ms = 0.0;      ///< Keypoints, descriptors, 3D points.
   double memory_ms = 0.0;        ///< Quantisation, new node, rehearsal, STM -> WM.
+  double odometry_refinement_ms = 0.0;  ///< ICP of the neighbour link (icp_odometry_refinement).
   double likelihood_ms = 0.0;    ///< Raw and adjusted likelihood over WM.
   double posterior_ms = 0.0;     ///< Bayes filter update.
   double hypothesis_ms = 0.0;    ///< Hypothesis selection (Bayes filter thresholds).
   double verification_ms = 0.0;  ///< Geometric verification of the hypothesis (registration).
   double optimization_ms = 0.0;  ///< The local map placed and, on a loop closure, optimised.
+  double proximity_ms = 0.0;     ///< Proximity loop closures (ICP, graph check).
   double retrieval_ms = 0.0;     ///< Nodes brought back from LTM around the hypothesis.
   double transfer_ms = 0.0;      ///< Nodes moved from WM to LTM.
   double storage_ms = 0.0;       ///< The frame's batch written to (or queued for) the LTM.
@@ -126,6 +153,12 @@ struct ProcessResult {
   /// loop closures contradicted (LocalMapOptions); that consensus is then proposed to join
   /// the sessions again (`loop_closures` lists it when it did).
   std::vector<Link> retracted_loop_closures;
+  /// The nodes that proximity loop closures (LocalMapOptions) linked to the frame's node; their
+  /// links are also in `loop_closures`.
+  std::vector<NodeId> proximity_loop_closures;
+  /// The frame's neighbour link is the ICP of the two scans, not the odometry
+  /// (LocalMapOptions::icp_odometry_refinement).
+  bool odometry_refined = false;
   StageTimes times;
 };
 
@@ -166,7 +199,11 @@ class ENGRAM_EXPORT Rtabmap {
 
   /// Processes one frame through the named stages (see docs/architecture.md). Throws
   /// DataError, naming the frame and the field, when `data.validate()` fails or the frame has
-  /// no image; nothing of the map changes then. Without odometry the system runs in
+  /// no image and not both a laser scan and odometry; nothing of the map changes then. A frame
+  /// with a scan and odometry but no image is laser-only: it has no words (no appearance
+  /// detection), and its loop closures come from the proximity search (LocalMapOptions,
+  /// proximity_loop_closures), its neighbour links optionally from ICP
+  /// (icp_odometry_refinement). Without odometry the system runs in
   /// appearance-only mode: a hypothesis >= H is accepted without a metric transform. When
   /// either node has depth, the hypothesis becomes a link only if the two nodes' registration
   /// succeeds (visual, then with registration.planar ICP on their scans; notes section 5); with

@@ -342,6 +342,26 @@ void Memory::removeLoopClosure(NodeId a, NodeId b) {
   }
 }
 
+void Memory::refineNeighborLink(NodeId from, NodeId to, const Transform& transform,
+                                const Matrix6d& information) {
+  Impl& memory = *impl_;
+  memory.requireHealthy("Memory::refineNeighborLink");
+  ENGRAM_CHECK(memory.nodes.count(from) && memory.nodes.count(to), "neighbour link ", from,
+               " -> ", to, " between nodes not in memory");
+  auto& links = memory.journal.batch.new_links;
+  const auto unsaved = std::find_if(links.begin(), links.end(), [&](const Link& link) {
+    return link.from == from && link.to == to && link.kind == LinkKind::kNeighbor;
+  });
+  ENGRAM_CHECK(unsaved != links.end(), "nodes ", from, " and ", to,
+               " have no neighbour link made by this frame");
+  ENGRAM_CHECK(information.allFinite(), "neighbour link ", from, " -> ", to,
+               ": the information is not finite");
+  unsaved->transform = transform;
+  unsaved->information = information;
+  memory.nodes.at(from).links.at(to) = *unsaved;
+  memory.nodes.at(to).links.at(from) = unsaved->inverse();
+}
+
 void Memory::startNewSession() {
   Impl& memory = *impl_;
   memory.requireHealthy("Memory::startNewSession");

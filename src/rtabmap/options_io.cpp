@@ -496,6 +496,18 @@ std::vector<OptionEntry> localMapEntries() {
                     "A part of the graph not joined to the local map (another session) joins it "
                     "with this many mutually consistent loop closures (>= 1; 1 = on the first, "
                     "as the paper)"),
+      ENGRAM_OPTION(local_map, proximity_loop_closures, "false",
+                    "After each frame, register its laser scan by 2D ICP against the nearest "
+                    "node of another pass through the neighbourhood (laser-only loop closures)"),
+      ENGRAM_OPTION(local_map, proximity_radius, "10",
+                    "Proximity candidates lie within this distance of the new node, metres (> 0)"),
+      ENGRAM_OPTION(local_map, proximity_max_angle, "0.7853981633974483",
+                    "... and within this heading difference, radians (> 0; pi/4)"),
+      ENGRAM_OPTION(local_map, proximity_max_candidates, "1",
+                    "Proximity registrations per frame, nearest pass first (>= 1)"),
+      ENGRAM_OPTION(local_map, icp_odometry_refinement, "false",
+                    "Replace each neighbour link's odometry by the 2D ICP of the two nodes' "
+                    "scans, started from it (kept when ICP fails)"),
   };
 }
 

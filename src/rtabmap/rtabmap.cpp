@@ -1,7 +1,9 @@
 #include "engram/rtabmap.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <limits>
+#include <set>
 #include <utility>
 
 #include "engram/core/check.hpp"
@@ -11,8 +13,10 @@
 #include "engram/graph/components.hpp"
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
+#include "engram/registration/icp.hpp"
 #include "local_map.hpp"
 #include "localization.hpp"
+#include "proximity.hpp"
 
 namespace engram {
 namespace {
@@ -63,6 +67,16 @@ std::optional<std::string> LocalMapOptions::validate() const {
     return "local_map.join_min_loop_closures must be >= 1, got " +
            std::to_string(join_min_loop_closures);
   }
+  if (!(proximity_radius > 0.0) || !std::isfinite(proximity_radius))
+    return optionViolation("LocalMapOptions::proximity_radius", proximity_radius, "> 0, finite");
+  if (!(proximity_max_angle > 0.0) || !std::isfinite(proximity_max_angle)) {
+    return optionViolation("LocalMapOptions::proximity_max_angle", proximity_max_angle,
+                           "> 0, finite");
+  }
+  if (proximity_max_candidates < 1) {
+    return optionViolation("LocalMapOptions::proximity_max_candidates", proximity_max_candidates,
+                           ">= 1");
+  }
   return std::nullopt;
 }
 
@@ -88,8 +102,15 @@ struct Rtabmap::Impl {
   NodeId selectLoopHypothesis(NodeId query, bool detected, ProcessResult& result);
   std::optional<Link> verifyLoopClosure(const SensorData& data, const memory::UpdateResult& update,
                                         NodeId candidate, ProcessResult& result);
+  void refineOdometry(const SensorData& data, const memory::UpdateResult& update,
+                      ProcessResult& result);
   void optimizeLocalMap(const memory::UpdateResult& update, const std::optional<Link>& loop,
                         NodeId candidate, const SensorData& data, ProcessResult& result);
+  void detectProximityLoopClosures(const SensorData& data, const memory::UpdateResult& update,
+                                   ProcessResult& result);
+  const LaserScan& scanOf(NodeId id);
+  bool scanMatching() const;
+  std::set<NodeId> localMapNodes(NodeId node) const;
   registration::NodeGeometry geometryOf(NodeId id, const SensorData& data,
                                         const memory::UpdateResult& update) const;
   void retrieveFromLongTermMemory(ProcessResult& result);
@@ -122,6 +143,9 @@ struct Rtabmap::Impl {
   double mapping_previous_hypothesis_value = 0.0;
   std::map<NodeId, Transform> map_poses;
   std::optional<Transform> localization_correction;
+  // The laser scans of the nodes in RAM, for scan matching (icp_odometry_refinement,
+  // proximity_loop_closures): the frame's own, else loaded from the storage once.
+  std::map<NodeId, LaserScan> scans;
 };
 
 // A reopened map continues the posterior of its last frame (notes section 7).
@@ -359,6 +383,93 @@ std::optional<Link> Rtabmap::Impl::verifyLoopClosure(const SensorData& data,
   return verified;
 }
 
+bool Rtabmap::Impl::scanMatching() const {
+  return options.local_map.icp_odometry_refinement || options.local_map.proximity_loop_closures;
+}
+
+const LaserScan& Rtabmap::Impl::scanOf(NodeId id) {
+  auto found = scans.find(id);
+  if (found != scans.end()) return found->second;
+  std::optional<SensorData> stored = storage->loadSensorData(id);
+  return scans.emplace(id, stored ? std::move(stored->scan) : LaserScan()).first->second;
+}
+
+// The neighbour link of the frame's node gets the 2D ICP of the two nodes' scans instead of
+// the odometry it started from (LocalMapOptions::icp_odometry_refinement): wheel odometry
+// drifts, above all in rotation, while consecutive scans of the same walls do not.
+void Rtabmap::Impl::refineOdometry(const SensorData& data, const memory::UpdateResult& update,
+                                   ProcessResult& result) {
+  const Stopwatch stopwatch;
+  if (scanMatching() && !update.merged && !data.scan.empty()) scans[update.node_id] = data.scan;
+  if (options.local_map.icp_odometry_refinement && !update.merged && !data.scan.empty() &&
+      data.odometry) {
+    const memory::Node& node = *memory.node(update.node_id);
+    for (const auto& [previous, link] : node.links) {  // link: node -> previous
+      if (link.kind != LinkKind::kNeighbor || previous > update.node_id) continue;
+      const LaserScan& previous_scan = scanOf(previous);
+      if (previous_scan.empty()) break;
+      const registration::RegistrationResult icp = registration::registerScans2d(
+          previous_scan, data.scan, link.transform.inverse(), options.registration.icp);
+      if (icp.accepted()) {
+        memory.refineNeighborLink(previous, update.node_id, icp.transform, icp.information);
+        result.odometry_refined = true;
+      }
+      break;
+    }
+  }
+  result.times.odometry_refinement_ms = stopwatch.elapsedMs();
+}
+
+// Notes section 5, proximity by space: the new node's scan against the nearest node of each
+// other pass through the place, started from their poses in the local map; a registration
+// that converges is a loop closure, checked by the local map's graph test as the global ones.
+void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
+                                                const memory::UpdateResult& update,
+                                                ProcessResult& result) {
+  const Stopwatch stopwatch;
+  const NodeId node = update.node_id;
+  if (options.local_map.proximity_loop_closures && !update.merged && !data.scan.empty() &&
+      result.pose) {
+    std::map<NodeId, PlacedNode> placed;
+    for (const NodeId id : localMapNodes(node)) {
+      const auto pose = local_map.poses().find(id);
+      if (pose != local_map.poses().end())
+        placed.emplace(id, PlacedNode{pose->second, memory.node(id)->map_id});
+    }
+    std::set<NodeId> linked;
+    for (const auto& [other, link] : memory.node(node)->links) linked.insert(other);
+    for (const NodeId candidate :
+         proximityCandidates(placed, node, linked, options.local_map)) {
+      const LaserScan& scan = scanOf(candidate);
+      if (scan.empty()) continue;
+      // The poses may have moved with a loop closure of this frame: read them again.
+      const Transform guess =
+          local_map.poses().at(node).inverse() * local_map.poses().at(candidate);
+      const registration::RegistrationResult icp =
+          registration::registerScans2d(data.scan, scan, guess, options.registration.icp);
+      if (!icp.accepted()) continue;
+      Link link;
+      link.from = node;
+      link.to = candidate;
+      link.kind = LinkKind::kProximityLoopClosure;
+      link.transform = icp.transform;
+      link.information = icp.information;
+      const LocalMapUpdate checked = placeInLocalMap(node, link, result.retracted_loop_closures);
+      if (checked.loop_closure_rejected || checked.loop_closure_pending) continue;
+      for (const Link& added : checked.loop_closures) memory.addLoopClosure(added);
+      result.loop_closures.insert(result.loop_closures.end(), checked.loop_closures.begin(),
+                                  checked.loop_closures.end());
+      result.proximity_loop_closures.push_back(candidate);
+      const std::optional<Transform>& odometry = memory.node(node)->odometry_pose;
+      if (checked.pose && odometry && data.odometry) {
+        result.map_to_odometry = *checked.pose * odometry->inverse();
+        result.pose = result.map_to_odometry * data.odometry->T_odom_robot;
+      }
+    }
+  }
+  result.times.proximity_ms = stopwatch.elapsedMs();
+}
+
 // Notes section 6: the local map (RAM nodes joined to the newest node) is optimised rooted at
 // the newest node when a loop closure comes; one the optimised graph contradicts (error above
 // k sigma) is rejected and the poses stay. Appearance-only mode has no poses: a verified link
@@ -423,17 +534,22 @@ void Rtabmap::Impl::retrieveFromLongTermMemory(ProcessResult& result) {
 void Rtabmap::Impl::transferToLongTermMemory(double frame_time_ms, ProcessResult& result) {
   const Stopwatch stopwatch;
   result.transferred = memory.transfer(frame_time_ms);
+  for (const NodeId id : result.transferred) scans.erase(id);
   result.times.transfer_ms = stopwatch.elapsedMs();
 }
 
 // The local map of the frame: the nodes in RAM that links join to its node (neighbour and loop
 // closure links of any length; nodes in LTM cut the paths).
-std::size_t Rtabmap::Impl::localMapSize(NodeId node) const {
-  std::size_t size = 0;
+std::set<NodeId> Rtabmap::Impl::localMapNodes(NodeId node) const {
+  std::set<NodeId> nodes;
   for (const auto& [id, depth] : memory.neighborhood(node, std::numeric_limits<int>::max())) {
-    if (memory.node(id) != nullptr) ++size;
+    if (memory.node(id) != nullptr) nodes.insert(id);
   }
-  return size;
+  return nodes;
+}
+
+std::size_t Rtabmap::Impl::localMapSize(NodeId node) const {
+  return localMapNodes(node).size();
 }
 
 // One storage batch per frame; the statistics time is the frame's up to this write.
@@ -511,19 +627,22 @@ ProcessResult Rtabmap::process(const SensorData& data) {
   Impl& system = *impl_;
   if (system.closed) throw LogicError("Rtabmap::process: the map was closed");
   if (std::optional<std::string> error = data.validate()) throw DataError(*error);
-  if (data.image.empty()) {
+  if (data.image.empty() && (data.scan.empty() || !data.odometry)) {
     throw DataError("frame " + std::to_string(data.id) +
-                    ": image is empty, violated: every frame has an image");
+                    ": image is empty, violated: every frame has an image, or a laser scan and "
+                    "odometry (laser-only mapping)");
   }
   if (system.localization) return system.localize(data);
   ProcessResult result;
   const features::ImageFeatures features = system.extractFeatures(data, result);
   const memory::UpdateResult update = system.updateMemory(data, features, result);
+  system.refineOdometry(data, update, result);
   const std::map<NodeId, double> likelihood = system.computeLikelihood(update.node_id, result);
   const bool detected = system.updatePosterior(likelihood, result);
   const NodeId candidate = system.selectLoopHypothesis(update.node_id, detected, result);
   const std::optional<Link> loop = system.verifyLoopClosure(data, update, candidate, result);
   system.optimizeLocalMap(update, loop, candidate, data, result);
+  system.detectProximityLoopClosures(data, update, result);
   system.retrieveFromLongTermMemory(result);
   system.transferToLongTermMemory(stopwatch.elapsedMs(), result);
   system.saveFrame(data, stopwatch.elapsedMs(), result);

@@ -144,6 +144,13 @@ class ENGRAM_EXPORT Memory {
   /// that a larger consensus contradicts; the storage removes it with the frame's batch. The
   /// weights it moved stay where they are.
   void removeLoopClosure(NodeId a, NodeId b);
+  /// Replaces the transform (T_from_to) and information of the neighbour link `from` -> `to`
+  /// that this frame's update() made by a measured one, e.g. the registration of the two nodes'
+  /// scans; the nodes keep the odometry poses they were given. Preconditions (checked): both
+  /// nodes in RAM, linked by a neighbour link from `from` to `to` that is not written yet,
+  /// `information` finite.
+  void refineNeighborLink(NodeId from, NodeId to, const Transform& transform,
+                          const Matrix6d& information);
 
   /// Retrieval (notes section 2): walks the graph breadth-first from `hypothesis` (a WM node)
   /// up to retrieval_max_depth, nearest first and most recent first at equal depth, and

@@ -1,0 +1,54 @@
+#include "proximity.hpp"
+
+#include <algorithm>
+#include <optional>
+#include <utility>
+
+#include <Eigen/Geometry>
+
+#include "engram/core/check.hpp"
+
+namespace engram {
+
+std::vector<NodeId> proximityCandidates(const std::map<NodeId, PlacedNode>& nodes, NodeId node,
+                                        const std::set<NodeId>& excluded,
+                                        const LocalMapOptions& options) {
+  const auto found = nodes.find(node);
+  ENGRAM_CHECK(found != nodes.end(), "proximity: node ", node, " is not in the local map");
+  const Transform& pose = found->second.pose;
+  // The neighbourhood in id order (std::map), so that a pass is a run of consecutive ids.
+  std::vector<std::pair<NodeId, double>> near;
+  for (const auto& [id, placed] : nodes) {
+    const double distance = (placed.pose.translation() - pose.translation()).norm();
+    if (distance <= options.proximity_radius) near.emplace_back(id, distance);
+  }
+  std::vector<std::pair<double, NodeId>> nearest_of_passes;
+  std::size_t begin = 0;
+  while (begin < near.size()) {
+    std::size_t end = begin + 1;
+    while (end < near.size() && near[end].first == near[end - 1].first + 1 &&
+           nodes.at(near[end].first).map_id == nodes.at(near[begin].first).map_id)
+      ++end;
+    const bool current = near[begin].first <= node && node <= near[end - 1].first;
+    std::optional<std::pair<double, NodeId>> nearest;
+    for (std::size_t k = begin; !current && k < end; ++k) {
+      const auto [id, distance] = near[k];
+      if (excluded.count(id)) continue;
+      const double angle =
+          Eigen::AngleAxisd((pose.linear().transpose() * nodes.at(id).pose.linear())).angle();
+      if (angle > options.proximity_max_angle) continue;
+      if (!nearest || distance < nearest->first) nearest = std::make_pair(distance, id);
+    }
+    if (nearest) nearest_of_passes.push_back(*nearest);
+    begin = end;
+  }
+  std::sort(nearest_of_passes.begin(), nearest_of_passes.end());
+  std::vector<NodeId> candidates;
+  for (const auto& [distance, id] : nearest_of_passes) {
+    if (candidates.size() == static_cast<std::size_t>(options.proximity_max_candidates)) break;
+    candidates.push_back(id);
+  }
+  return candidates;
+}
+
+}  // namespace engram
