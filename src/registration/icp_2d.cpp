@@ -19,6 +19,7 @@
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
 #include "point_kd_tree_2d.hpp"
+#include "scan_points.hpp"
 
 namespace engram::registration {
 
@@ -507,8 +508,6 @@ RegistrationResult registerScans2d(const std::vector<Eigen::Vector2f>& from,
   return finish(pose, initial, options, workspace);
 }
 
-namespace {
-
 std::vector<Eigen::Vector2f> robotFramePoints(const LaserScan& scan, const char* name) {
   if (!isValidRigid(scan.T_robot_laser, 1e-6)) {
     throw DataError(std::string("registerScans2d: scan `") + name +
@@ -523,8 +522,6 @@ std::vector<Eigen::Vector2f> robotFramePoints(const LaserScan& scan, const char*
   }
   return robot_points;
 }
-
-}  // namespace
 
 RegistrationResult registerScans2d(const LaserScan& from, const LaserScan& to,
                                    const Transform& guess, const IcpOptions& options) {

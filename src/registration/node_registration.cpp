@@ -6,6 +6,7 @@ namespace engram::registration {
 
 std::optional<std::string> RegistrationOptions::validate() const {
   if (auto error = visual.validate()) return error;
+  if (auto error = correlative.validate()) return error;
   return icp.validate();
 }
 

@@ -370,6 +370,7 @@ std::vector<OptionEntry> memoryAndLoopEntries() {
 }
 
 std::vector<OptionEntry> registrationEntries() {
+  using registration::CorrelativeOptions;
   using registration::IcpOptions;
   using registration::RegistrationOptions;
   using registration::VisualRegistrationOptions;
@@ -382,6 +383,12 @@ std::vector<OptionEntry> registrationEntries() {
                       const char* description) {
     return makeNestedEntry("registration", &RtabmapOptions::registration, &RegistrationOptions::icp,
                            field, member, default_value, description);
+  };
+  const auto search = [](const char* field, auto member, const char* default_value,
+                         const char* description) {
+    return makeNestedEntry("registration", &RtabmapOptions::registration,
+                           &RegistrationOptions::correlative, field, member, default_value,
+                           description);
   };
   return {
       ENGRAM_OPTION(
@@ -425,6 +432,17 @@ std::vector<OptionEntry> registrationEntries() {
           "ICP: rejected when the result turned more from the guess, radians (> 0)"),
       icp("icp_min_correspondence_ratio", &IcpOptions::min_correspondence_ratio, "0.1",
           "ICP: rejected when fewer than this fraction of the points match at the result, [0, 1]"),
+      search("search_resolution", &CorrelativeOptions::resolution, "0.05",
+             "Scan search before ICP (odometry refinement, proximity): grid cell and "
+             "translation step, metres (> 0)"),
+      search("search_linear_window", &CorrelativeOptions::linear_window, "0.5",
+             "Scan search: translations within +- this of the guess, metres (>= 0)"),
+      search("search_angular_window", &CorrelativeOptions::angular_window, "0.35",
+             "Scan search: rotations within +- this of the guess, radians (>= 0)"),
+      search("search_max_range", &CorrelativeOptions::max_range, "30",
+             "Scan search: points farther than this are left out of it, metres (> 0)"),
+      search("search_coarse_factor", &CorrelativeOptions::coarse_factor, "8",
+             "Scan search: cells per side of its low-resolution bound (>= 1)"),
   };
 }
 

@@ -13,7 +13,7 @@
 #include "engram/graph/components.hpp"
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
-#include "engram/registration/icp.hpp"
+#include "engram/registration/correlative_scan_matcher.hpp"
 #include "local_map.hpp"
 #include "localization.hpp"
 #include "proximity.hpp"
@@ -408,8 +408,9 @@ void Rtabmap::Impl::refineOdometry(const SensorData& data, const memory::UpdateR
       if (link.kind != LinkKind::kNeighbor || previous > update.node_id) continue;
       const LaserScan& previous_scan = scanOf(previous);
       if (previous_scan.empty()) break;
-      const registration::RegistrationResult icp = registration::registerScans2d(
-          previous_scan, data.scan, link.transform.inverse(), options.registration.icp);
+      const registration::RegistrationResult icp = registration::registerScansSearched(
+          previous_scan, data.scan, link.transform.inverse(), options.registration.correlative,
+          options.registration.icp);
       if (icp.accepted()) {
         memory.refineNeighborLink(previous, update.node_id, icp.transform, icp.information);
         result.odometry_refined = true;
@@ -445,8 +446,8 @@ void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
       // The poses may have moved with a loop closure of this frame: read them again.
       const Transform guess =
           local_map.poses().at(node).inverse() * local_map.poses().at(candidate);
-      const registration::RegistrationResult icp =
-          registration::registerScans2d(data.scan, scan, guess, options.registration.icp);
+      const registration::RegistrationResult icp = registration::registerScansSearched(
+          data.scan, scan, guess, options.registration.correlative, options.registration.icp);
       if (!icp.accepted()) continue;
       Link link;
       link.from = node;

@@ -10,6 +10,7 @@
 
 #include "engram/core/sensor_data.hpp"
 #include "engram/export.hpp"
+#include "engram/registration/correlative_scan_matcher.hpp"
 #include "engram/registration/icp.hpp"
 #include "engram/registration/registration_result.hpp"
 #include "engram/registration/visual_registration.hpp"
@@ -19,6 +20,10 @@ namespace engram::registration {
 struct ENGRAM_EXPORT RegistrationOptions {
   VisualRegistrationOptions visual;
   IcpOptions icp;
+  /// The search that starts ICP on two scans whose guess comes from odometry or the map, not
+  /// from a visual transform: the neighbour links' refinement and the proximity loop closures
+  /// of Rtabmap (LocalMapOptions).
+  CorrelativeOptions correlative;
   /// The robot moves on a plane: the visual transform is projected onto (x, y, yaw) and, with
   /// `icp_refinement`, refined by 2D ICP (default false: a hand-held or flying camera moves
   /// in 6 DoF; set it for wheeled robots, as the paper's experiments do).
