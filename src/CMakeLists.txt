@@ -50,6 +50,7 @@ target_sources(engram PRIVATE
   registration/visual_registration.cpp
   registration/icp_2d.cpp
   registration/correlative_scan_matcher.cpp
+  registration/scan_odometry.cpp
   registration/point_kd_tree_2d.cpp
   # graph
   graph/components.cpp

@@ -52,7 +52,9 @@ struct UsageError : std::runtime_error {
 struct Arguments {
   std::vector<std::string> sessions;
   std::optional<std::string> export_folder;
-  mapping::MotionFilter motion_filter;
+  // CARMEN logs: keyframes and scan odometry (LaserFrontEnd).
+  engram::registration::ScanOdometryOptions scan_odometry;
+  bool use_scan_odometry = true;
   bool realtime = false;
   bool localization = false;
   bool quiet = false;
@@ -69,8 +71,10 @@ void printUsage() {
       "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
       "  --export DIR        write poses.txt, trajectory.txt, graph.g2o and the report of the\n"
       "                      global map\n"
-      "  --min-translation M CARMEN logs: process a frame every M metres of odometry (0.5)\n"
+      "  --min-translation M CARMEN logs: a keyframe every M metres of odometry (0.5)\n"
       "  --min-rotation R    ... or every R radians (0.5)\n"
+      "  --scan-odometry B   CARMEN logs: register every scan against the last keyframe\n"
+      "                      (true, the default) or use the wheel odometry (false)\n"
       "  -q                  no progress line\n"
       "  --config FILE.ini   read options from an INI file (see --print-options)\n"
       "  --NAME VALUE        set any option by its command-line name (after --config)\n"
@@ -112,9 +116,14 @@ Arguments parseArguments(int argc, char** argv) {
     } else if (argument == "--export") {
       arguments.export_folder = value();
     } else if (argument == "--min-translation") {
-      arguments.motion_filter.min_translation = parseNonNegative(argument, value());
+      arguments.scan_odometry.keyframe_translation = parseNonNegative(argument, value());
     } else if (argument == "--min-rotation") {
-      arguments.motion_filter.min_rotation = parseNonNegative(argument, value());
+      arguments.scan_odometry.keyframe_rotation = parseNonNegative(argument, value());
+    } else if (argument == "--scan-odometry") {
+      const std::string text = value();
+      if (text != "true" && text != "false")
+        throw UsageError("--scan-odometry " + text + ": expected true or false");
+      arguments.use_scan_odometry = text == "true";
     } else if (argument == "--db") {
       settings.emplace_back("--database-path", value());
     } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
@@ -130,7 +139,6 @@ Arguments parseArguments(int argc, char** argv) {
   if (std::any_of(arguments.sessions.begin(), arguments.sessions.end(), mapping::isCarmenLog)) {
     arguments.options.registration.planar = true;
     arguments.options.local_map.proximity_loop_closures = true;
-    arguments.options.local_map.icp_odometry_refinement = true;
   }
   if (config_path) arguments.options = engram::readOptionsIni(*config_path, arguments.options);
   for (const auto& [name, text] : settings) engram::setOption(arguments.options, name, text);
@@ -145,13 +153,20 @@ Arguments parseArguments(int argc, char** argv) {
 class Progress {
  public:
   Progress(std::size_t total, bool enabled) : total_(total), enabled_(enabled && isatty(2)) {}
-  void update(std::size_t done, const engram::ProcessResult& result) {
+  /// After a frame that went through process().
+  void update(std::size_t read, const engram::ProcessResult& result) {
+    working_memory_ = result.working_memory_size;
+    map_id_ = result.map_id;
+    update(read);
+  }
+  /// After any frame (a laser frame that is not a keyframe too).
+  void update(std::size_t read) {
     if (!enabled_) return;
     const double seconds = std::chrono::duration<double>(clock::now() - start_).count();
-    const double rate = seconds > 0.0 ? static_cast<double>(done) / seconds : 0.0;
-    const double eta = rate > 0.0 ? static_cast<double>(total_ - done) / rate : 0.0;
-    std::fprintf(stderr, "\r%zu/%zu frames  %.1f frames/s  ETA %.0f s  WM %zu  map %d   ", done,
-                 total_, rate, eta, result.working_memory_size, result.map_id);
+    const double rate = seconds > 0.0 ? static_cast<double>(read) / seconds : 0.0;
+    const double eta = rate > 0.0 ? static_cast<double>(total_ - read) / rate : 0.0;
+    std::fprintf(stderr, "\r%zu/%zu frames  %.1f frames/s  ETA %.0f s  WM %zu  map %d   ", read,
+                 total_, rate, eta, working_memory_, map_id_);
   }
   void finish() {
     if (enabled_) std::fputc('\n', stderr);
@@ -161,6 +176,8 @@ class Progress {
   using clock = std::chrono::steady_clock;
   std::size_t total_;
   bool enabled_;
+  std::size_t working_memory_ = 0;
+  engram::MapId map_id_ = 0;
   clock::time_point start_ = clock::now();
 };
 
@@ -228,13 +245,19 @@ int main(int argc, char** argv) {
     std::vector<mapping::Session> sessions;
     std::size_t total = 0;
     for (const std::string& path : arguments.sessions) {
-      sessions.emplace_back(path, arguments.motion_filter);
-      total += sessions.back().processedCount();
+      sessions.emplace_back(path);
+      total += sessions.back().size();
     }
+    // The search and ICP of the map's scan matching, with the keyframes of the command line.
+    engram::registration::ScanOdometryOptions scan_odometry = arguments.scan_odometry;
+    scan_odometry.search = arguments.options.registration.correlative;
+    scan_odometry.icp = arguments.options.registration.icp;
+    mapping::LaserFrontEnd laser(arguments.use_scan_odometry, scan_odometry);
     engram::Rtabmap rtabmap(arguments.options);
     rtabmap.setLocalization(arguments.localization);
     Progress progress(total, !arguments.quiet);
-    std::size_t done = 0, loop_closures = 0, proximity = 0, rejected = 0, refined = 0;
+    std::size_t read = 0, done = 0, loop_closures = 0, proximity = 0, rejected = 0, refined = 0;
+    double process_ms = 0.0;
     std::vector<FramePlacement> placements;
     double max_ms = 0.0;
     const auto start = std::chrono::steady_clock::now();
@@ -242,12 +265,19 @@ int main(int argc, char** argv) {
       // No-op before the first frame of a map; in localization, forgets the odometry's
       // correction (each session's odometry starts again).
       rtabmap.startNewSession();
+      laser.reset();
       const auto session_start = std::chrono::steady_clock::now();
       const double first_stamp = session.size() > 0 ? session.frame(0).stamp : 0.0;
       bool placed = false;  // a frame of this session made a node
       for (std::size_t k = 0; k < session.size(); ++k) {
-        const engram::SensorData frame = session.frame(k);
-        if (!session.processed(k)) {
+        engram::SensorData frame = session.frame(k);
+        ++read;
+        if (arguments.realtime && k > 0) {
+          const double due = frame.stamp - first_stamp;
+          std::this_thread::sleep_until(session_start + std::chrono::duration<double>(due));
+        }
+        if (session.laserOnly() && !laser.track(frame)) {
+          progress.update(read);
           if (placed && frame.odometry) {
             FramePlacement skipped = placements.back();
             skipped.stamp = frame.stamp;
@@ -256,12 +286,9 @@ int main(int argc, char** argv) {
           }
           continue;
         }
-        if (arguments.realtime && k > 0) {
-          const double due = frame.stamp - first_stamp;
-          std::this_thread::sleep_until(session_start + std::chrono::duration<double>(due));
-        }
         const engram::ProcessResult result = rtabmap.process(frame);
         ++done;
+        process_ms += result.times.total_ms;
         if (const engram::memory::Node* node = rtabmap.memory().node(result.node_id);
             node != nullptr && node->odometry_pose && frame.odometry) {
           placements.push_back(
@@ -273,18 +300,21 @@ int main(int argc, char** argv) {
         refined += result.odometry_refined;
         rejected += result.rejected_loop_closure_id != engram::kInvalidNodeId;
         max_ms = std::max(max_ms, result.times.total_ms);
-        progress.update(done, result);
+        progress.update(read, result);
       }
     }
     progress.finish();
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf(
-        "%zu frames in %zu sessions, %.1f s (%.1f frames/s, %.1f ms per frame), max %.0f ms "
-        "per frame; %zu %s, %zu candidates rejected",
-        done, sessions.size(), seconds, static_cast<double>(done) / seconds,
-        done > 0 ? 1000.0 * seconds / static_cast<double>(done) : 0.0, max_ms, loop_closures,
+        "%zu frames in %zu sessions, %zu processed, %.1f s (%.1f frames/s); process() %.1f ms "
+        "per frame, max %.0f ms; %zu %s, %zu candidates rejected",
+        read, sessions.size(), done, seconds, static_cast<double>(read) / seconds,
+        done > 0 ? process_ms / static_cast<double>(done) : 0.0, max_ms, loop_closures,
         arguments.localization ? "frames localized" : "loop closures accepted", rejected);
+    if (laser.tracked() > 0 && arguments.use_scan_odometry)
+      std::printf(", scan odometry registered %zu of %zu scans", laser.registered(),
+                  laser.tracked());
     if (!arguments.localization && arguments.options.local_map.proximity_loop_closures)
       std::printf(", %zu proximity loop closures", proximity);
     if (!arguments.localization && arguments.options.local_map.icp_odometry_refinement)

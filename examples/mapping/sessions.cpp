@@ -4,9 +4,8 @@
 
 #include <Eigen/Geometry>
 
-#include <algorithm>
-#include <cmath>
 #include <filesystem>
+#include <utility>
 
 namespace mapping {
 namespace {
@@ -16,29 +15,29 @@ bool endsWith(const std::string& text, const std::string& suffix) {
          text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-bool moved(const engram::Transform& from, const engram::Transform& to, const MotionFilter& filter) {
+bool moved(const engram::Transform& from, const engram::Transform& to,
+           const engram::registration::ScanOdometryOptions& options) {
   const engram::Transform delta = from.inverse() * to;
-  return delta.translation().norm() >= filter.min_translation ||
-         Eigen::AngleAxisd(delta.linear()).angle() >= filter.min_rotation;
+  return delta.translation().norm() >= options.keyframe_translation ||
+         Eigen::AngleAxisd(delta.linear()).angle() >= options.keyframe_rotation;
 }
 
 }  // namespace
 
 bool isCarmenLog(const std::string& path) {
   std::string name = path;
-  for (const char* compressed : {".gz", ".bz2"}) {
-    if (endsWith(name, compressed)) name.resize(name.size() - std::string(compressed).size());
+  for (const std::string compressed : {".gz", ".bz2"}) {
+    if (endsWith(name, compressed)) name.resize(name.size() - compressed.size());
   }
   return !std::filesystem::is_directory(path) && (endsWith(name, ".clf") || endsWith(name, ".log"));
 }
 
-Session::Session(const std::string& path, const MotionFilter& filter) : path_(path) {
+Session::Session(const std::string& path) : path_(path) {
   if (!isCarmenLog(path)) {
     tum_.emplace(path);
     return;
   }
   const engram::io::CarmenLog log = engram::io::readCarmenLog(path);
-  std::optional<engram::Transform> last;
   for (const engram::io::CarmenLaser& laser : log.lasers) {
     // The rear laser sees the other side: the front (or robot) laser is the map's sensor.
     if (laser.source == engram::io::CarmenLaser::Source::kRearLaser) continue;
@@ -48,9 +47,6 @@ Session::Session(const std::string& path, const MotionFilter& filter) : path_(pa
     frame.scan = laser.scan;
     frame.odometry = engram::Odometry{};
     frame.odometry->T_odom_robot = laser.T_odom_robot;
-    const bool keep = !last || moved(*last, laser.T_odom_robot, filter);
-    if (keep) last = laser.T_odom_robot;
-    processed_.push_back(keep);
     laser_frames_.push_back(std::move(frame));
   }
 }
@@ -63,10 +59,29 @@ engram::SensorData Session::frame(std::size_t k) const {
   return tum_ ? tum_->frame(k) : laser_frames_.at(k);
 }
 
-std::size_t Session::processedCount() const {
-  return processed_.empty()
-             ? size()
-             : static_cast<std::size_t>(std::count(processed_.begin(), processed_.end(), true));
+LaserFrontEnd::LaserFrontEnd(bool scan_odometry,
+                             const engram::registration::ScanOdometryOptions& options)
+    : scan_odometry_(scan_odometry), options_(options), odometry_(options) {}
+
+bool LaserFrontEnd::track(engram::SensorData& frame) {
+  ++tracked_;
+  if (!scan_odometry_) {
+    const engram::Transform& wheel = frame.odometry->T_odom_robot;
+    const bool keyframe = !last_keyframe_ || moved(*last_keyframe_, wheel, options_);
+    if (keyframe) last_keyframe_ = wheel;
+    return keyframe;
+  }
+  const engram::registration::ScanOdometryPose pose =
+      odometry_.track(frame.scan, frame.odometry->T_odom_robot, frame.odometry->covariance);
+  registered_ += pose.registered;
+  frame.odometry->T_odom_robot = pose.pose;
+  frame.odometry->covariance = pose.covariance;
+  return pose.keyframe;
+}
+
+void LaserFrontEnd::reset() {
+  odometry_.reset();
+  last_keyframe_.reset();
 }
 
 }  // namespace mapping

@@ -448,6 +448,7 @@ void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
           local_map.poses().at(node).inverse() * local_map.poses().at(candidate);
       const registration::RegistrationResult icp = registration::registerScansSearched(
           data.scan, scan, guess, options.registration.correlative, options.registration.icp);
+      if (getenv("DBG_PROX")) fprintf(stderr, "prox %d -> %d icp %s %s\n", (int)node, (int)candidate, icp.accepted() ? "ok" : "rej", icp.message.c_str());
       if (!icp.accepted()) continue;
       Link link;
       link.from = node;
@@ -456,6 +457,7 @@ void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
       link.transform = icp.transform;
       link.information = icp.information;
       const LocalMapUpdate checked = placeInLocalMap(node, link, result.retracted_loop_closures);
+      if (getenv("DBG_PROX")) fprintf(stderr, "prox %d -> %d graph %s corr %.3f %.3f\n", (int)node, (int)candidate, checked.loop_closure_rejected ? "rej" : "ok", (guess.inverse()*icp.transform).translation().norm(), Eigen::AngleAxisd((guess.inverse()*icp.transform).linear()).angle());
       if (checked.loop_closure_rejected || checked.loop_closure_pending) continue;
       for (const Link& added : checked.loop_closures) memory.addLoopClosure(added);
       result.loop_closures.insert(result.loop_closures.end(), checked.loop_closures.begin(),
