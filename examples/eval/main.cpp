@@ -5,7 +5,7 @@
 //   engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S] [--offset S]
 //                          [--gt-times F] [--est-times F] [--json]
 //   engram-eval kitti GT EST [--json]
-//   engram-eval relations REL EST [--max-difference S] [--json]
+//   engram-eval relations REL EST [--max-difference S] [--scans RAW_LOG] [--json]
 //   engram-eval lcd GT_MATRIX MAP.db [--json]
 //
 // Trajectories are TUM ("stamp tx ty tz qx qy qz qw") or KITTI (12 numbers per line, stamps
@@ -13,8 +13,10 @@
 // (.clf, .log, optionally .gz/.bz2) stands for the laser poses of its laser lines, stamped with
 // the logger's clock (as the corrected logs of the Freiburg benchmark are). REL is a
 // relations file ("t1 t2 x y z roll pitch yaw") or a CARMEN log, whose consecutive laser poses
-// then give the relations (e.g. the corrected logs of the Freiburg benchmark). MAP.db is scored
-// frame by frame in the order it processed them, on the first as many frames of GT_MATRIX.
+// then give the relations (e.g. the corrected logs of the Freiburg benchmark); with --scans
+// RAW_LOG its scans are found in the raw log by their readings, and EST holds one pose per
+// laser line of RAW_LOG, in its order (a clock that repeats cannot tell them apart). MAP.db is
+// scored frame by frame in the order it processed them, on the first as many frames of GT_MATRIX.
 // Exit status: 0 on success, 2 on bad input.
 #include <engram/core/errors.hpp>
 #include <engram/eval/loop_closure_evaluation.hpp>
@@ -26,6 +28,7 @@
 #include <engram/io/trajectory_io.hpp>
 #include <engram/storage/sqlite_storage.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -51,7 +54,7 @@ constexpr double kDegreesPerRadian = 180.0 / M_PI;
       "       engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S]\n"
       "                              [--offset S] [--gt-times F] [--est-times F] [--json]\n"
       "       engram-eval kitti GT EST [--json]\n"
-      "       engram-eval relations REL EST [--max-difference S] [--json]\n"
+      "       engram-eval relations REL EST [--max-difference S] [--scans RAW_LOG] [--json]\n"
       "       engram-eval lcd GT_MATRIX MAP.db [--json]\n",
       problem.c_str());
   std::exit(2);
@@ -67,6 +70,7 @@ struct Arguments {
   double delta = 1.0;
   engram::eval::DeltaUnit unit = engram::eval::DeltaUnit::kFrames;
   std::optional<std::string> gt_times, est_times;
+  std::optional<std::string> scans;  ///< relations: the raw log REL's scans come from
   bool json = false;
   std::vector<std::string> flags;  ///< as given, checked against the command
 };
@@ -81,7 +85,7 @@ bool commandTakes(const std::string& command, const std::string& flag) {
        {"--max-difference", "--offset", "--delta", "--unit", "--gt-times", "--est-times",
         "--json"}},
       {"kitti", {"--json"}},
-      {"relations", {"--max-difference", "--json"}},
+      {"relations", {"--max-difference", "--scans", "--json"}},
       {"lcd", {"--json"}},
   };
   const auto it = kFlags.find(command);
@@ -132,6 +136,8 @@ Arguments parse(int argc, char** argv) {
       arguments.gt_times = value();
     } else if (flag == "--est-times") {
       arguments.est_times = value();
+    } else if (flag == "--scans") {
+      arguments.scans = value();
     } else if (flag == "--json") {
       arguments.json = true;
     } else if (!flag.empty() && flag[0] == '-') {
@@ -304,14 +310,69 @@ void kitti(const Arguments& arguments) {
               result.rotation_deg_per_m);
 }
 
+// The front laser lines of a log (a rear laser has a pose of its own).
+std::vector<engram::io::CarmenLaser> frontLasers(const std::string& path) {
+  engram::io::CarmenReadOptions options;
+  options.skip_unknown_messages = true;
+  std::vector<engram::io::CarmenLaser> lasers;
+  for (engram::io::CarmenLaser& laser : engram::io::readCarmenLog(path, options).lasers) {
+    if (laser.source != engram::io::CarmenLaser::Source::kRearLaser)
+      lasers.push_back(std::move(laser));
+  }
+  return lasers;
+}
+
+// --scans RAW_LOG: the corrected log's scans are those of the raw log (the same readings), so
+// each is found there by its readings (the nearest in time among identical ones), and the
+// estimate's k-th pose is the raw log's k-th laser line. Both are then stamped with k. The
+// Intel log needs it: its clock repeats, 599 of the 910 corrected stamps have several raw
+// scans within 0.05 s, so matching by stamp pairs a relation with the wrong scans.
+void stampByScans(const std::string& reference, const std::string& raw_log,
+                  const std::string& estimate_path, engram::io::Trajectory& reference_poses,
+                  engram::io::Trajectory& estimate) {
+  const std::vector<engram::io::CarmenLaser> raw = frontLasers(raw_log);
+  if (estimate.size() != raw.size()) {
+    throw engram::DataError(estimate_path + ": " + std::to_string(estimate.size()) +
+                            " poses, violated: one per laser line of " + raw_log + " (" +
+                            std::to_string(raw.size()) + ")");
+  }
+  std::map<std::vector<float>, std::vector<std::size_t>> by_readings;
+  for (std::size_t k = 0; k < raw.size(); ++k) by_readings[raw[k].scan.ranges].push_back(k);
+  const std::vector<engram::io::CarmenLaser> corrected = frontLasers(reference);
+  reference_poses.clear();
+  for (std::size_t c = 0; c < corrected.size(); ++c) {
+    const auto found = by_readings.find(corrected[c].scan.ranges);
+    if (found == by_readings.end()) {
+      throw engram::DataError(reference + ": laser line " + std::to_string(c + 1) + " (stamp " +
+                              std::to_string(corrected[c].logger_stamp) +
+                              "): its readings are not a scan of " + raw_log);
+    }
+    const double stamp = corrected[c].logger_stamp;
+    const std::size_t k = *std::min_element(
+        found->second.begin(), found->second.end(), [&](std::size_t a, std::size_t b) {
+          return std::abs(raw[a].logger_stamp - stamp) < std::abs(raw[b].logger_stamp - stamp);
+        });
+    reference_poses.push_back({static_cast<double>(k), corrected[c].T_world_laser});
+  }
+  for (std::size_t k = 0; k < estimate.size(); ++k) estimate[k].stamp = static_cast<double>(k);
+}
+
 void relations(const Arguments& arguments) {
   const std::string& reference = arguments.inputs[0];
-  const std::vector<engram::eval::Relation> relations =
-      isCarmenLog(reference) ? engram::eval::consecutiveRelations(laserPoses(reference))
-                             : engram::io::readRelations(reference);
+  engram::io::Trajectory estimate = readTrajectory(arguments.inputs[1], std::nullopt);
   engram::eval::RelationsOptions options;
   if (arguments.max_difference) options.max_difference = *arguments.max_difference;
-  const engram::io::Trajectory estimate = readTrajectory(arguments.inputs[1], std::nullopt);
+  std::vector<engram::eval::Relation> relations;
+  if (arguments.scans) {
+    if (!isCarmenLog(reference)) usage("--scans needs REL to be a CARMEN log");
+    engram::io::Trajectory reference_poses;
+    stampByScans(reference, *arguments.scans, arguments.inputs[1], reference_poses, estimate);
+    relations = engram::eval::consecutiveRelations(reference_poses);
+    options.max_difference = 0.5;  // the stamps are line numbers
+  } else {
+    relations = isCarmenLog(reference) ? engram::eval::consecutiveRelations(laserPoses(reference))
+                                       : engram::io::readRelations(reference);
+  }
   engram::eval::RelationsResult result;
   try {
     result = engram::eval::evaluateRelations(relations, estimate, options);

@@ -68,11 +68,16 @@ bool LaserFrontEnd::track(engram::SensorData& frame) {
   if (!scan_odometry_) {
     const engram::Transform& wheel = frame.odometry->T_odom_robot;
     const bool keyframe = !last_keyframe_ || moved(*last_keyframe_, wheel, options_);
-    if (keyframe) last_keyframe_ = wheel;
+    if (keyframe) {
+      // The neighbour link's covariance: the error model of the wheels over the motion.
+      if (last_keyframe_)
+        frame.odometry->covariance = odometry_.wheelCovariance(last_keyframe_->inverse() * wheel);
+      last_keyframe_ = wheel;
+    }
     return keyframe;
   }
   const engram::registration::ScanOdometryPose pose =
-      odometry_.track(frame.scan, frame.odometry->T_odom_robot, frame.odometry->covariance);
+      odometry_.track(frame.scan, frame.odometry->T_odom_robot);
   registered_ += pose.registered;
   frame.odometry->T_odom_robot = pose.pose;
   frame.odometry->covariance = pose.covariance;

@@ -54,11 +54,17 @@ struct ENGRAM_EXPORT LocalMapOptions {
   /// consecutive nodes of one session within the radius; the current pass (the run that
   /// reaches the new node) is left out: the odometry links it already.
   int proximity_max_candidates = 1;
-  /// Replace the odometry of each neighbour link by the 2D ICP of the two nodes' scans,
-  /// started from the odometry (RTAB-Map's RGBD/NeighborLinkRefining): wheel odometry drifts
-  /// within metres, the scans do not. A registration that fails keeps the odometry. Needs
-  /// scans and odometry on both nodes; default false, as the reference.
+  /// Refine the odometry of each neighbour link by the registration of the two nodes' scans
+  /// (correlative search, then ICP: registration.correlative, registration.icp), started from
+  /// the odometry (RTAB-Map's RGBD/NeighborLinkRefining): wheel odometry drifts within metres,
+  /// the scans do not. The link becomes the product of both measurements
+  /// (registration::fuseMotion, with the frame's odometry covariance); a registration that
+  /// fails or disagrees with the odometry (icp_odometry_gate) keeps the odometry. Needs scans
+  /// and odometry on both nodes; default false, as the reference.
   bool icp_odometry_refinement = false;
+  /// The squared Mahalanobis distance above which the registration and the odometry disagree
+  /// (> 0; default 16.27, the chi-square quantile of 3 degrees of freedom at 0.999).
+  double icp_odometry_gate = 16.27;
 
   std::optional<std::string> validate() const;
 };

@@ -524,8 +524,11 @@ std::vector<OptionEntry> localMapEntries() {
       ENGRAM_OPTION(local_map, proximity_max_candidates, "1",
                     "Proximity registrations per frame, nearest pass first (>= 1)"),
       ENGRAM_OPTION(local_map, icp_odometry_refinement, "false",
-                    "Replace each neighbour link's odometry by the 2D ICP of the two nodes' "
+                    "Refine each neighbour link by the registration of the two nodes' "
                     "scans, started from it (kept when ICP fails)"),
+      ENGRAM_OPTION(local_map, icp_odometry_gate, "16.27",
+                    "... kept also when the registration and the odometry differ by a squared "
+                    "Mahalanobis distance above this (> 0)"),
   };
 }
 

@@ -14,6 +14,7 @@
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
 #include "engram/registration/correlative_scan_matcher.hpp"
+#include "engram/registration/scan_odometry.hpp"
 #include "local_map.hpp"
 #include "localization.hpp"
 #include "proximity.hpp"
@@ -72,6 +73,9 @@ std::optional<std::string> LocalMapOptions::validate() const {
   if (!(proximity_max_angle > 0.0) || !std::isfinite(proximity_max_angle)) {
     return optionViolation("LocalMapOptions::proximity_max_angle", proximity_max_angle,
                            "> 0, finite");
+  }
+  if (!(icp_odometry_gate > 0.0) || !std::isfinite(icp_odometry_gate)) {
+    return optionViolation("LocalMapOptions::icp_odometry_gate", icp_odometry_gate, "> 0, finite");
   }
   if (proximity_max_candidates < 1) {
     return optionViolation("LocalMapOptions::proximity_max_candidates", proximity_max_candidates,
@@ -411,8 +415,13 @@ void Rtabmap::Impl::refineOdometry(const SensorData& data, const memory::UpdateR
       const registration::RegistrationResult icp = registration::registerScansSearched(
           previous_scan, data.scan, link.transform.inverse(), options.registration.correlative,
           options.registration.icp);
-      if (icp.accepted()) {
-        memory.refineNeighborLink(previous, update.node_id, icp.transform, icp.information);
+      if (!icp.accepted()) break;
+      const std::optional<registration::FusedMotion> fused =
+          registration::fuseMotion(link.transform.inverse(), data.odometry->covariance, icp,
+                                   options.local_map.icp_odometry_gate);
+      if (fused) {
+        memory.refineNeighborLink(previous, update.node_id, fused->motion,
+                                  fused->covariance.inverse());
         result.odometry_refined = true;
       }
       break;
@@ -439,8 +448,7 @@ void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
     }
     std::set<NodeId> linked;
     for (const auto& [other, link] : memory.node(node)->links) linked.insert(other);
-    for (const NodeId candidate :
-         proximityCandidates(placed, node, linked, options.local_map)) {
+    for (const NodeId candidate : proximityCandidates(placed, node, linked, options.local_map)) {
       const LaserScan& scan = scanOf(candidate);
       if (scan.empty()) continue;
       // The poses may have moved with a loop closure of this frame: read them again.
@@ -448,7 +456,6 @@ void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
           local_map.poses().at(node).inverse() * local_map.poses().at(candidate);
       const registration::RegistrationResult icp = registration::registerScansSearched(
           data.scan, scan, guess, options.registration.correlative, options.registration.icp);
-      if (getenv("DBG_PROX")) fprintf(stderr, "prox %d -> %d icp %s %s\n", (int)node, (int)candidate, icp.accepted() ? "ok" : "rej", icp.message.c_str());
       if (!icp.accepted()) continue;
       Link link;
       link.from = node;
@@ -457,7 +464,6 @@ void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
       link.transform = icp.transform;
       link.information = icp.information;
       const LocalMapUpdate checked = placeInLocalMap(node, link, result.retracted_loop_closures);
-      if (getenv("DBG_PROX")) fprintf(stderr, "prox %d -> %d graph %s corr %.3f %.3f\n", (int)node, (int)candidate, checked.loop_closure_rejected ? "rej" : "ok", (guess.inverse()*icp.transform).translation().norm(), Eigen::AngleAxisd((guess.inverse()*icp.transform).linear()).angle());
       if (checked.loop_closure_rejected || checked.loop_closure_pending) continue;
       for (const Link& added : checked.loop_closures) memory.addLoopClosure(added);
       result.loop_closures.insert(result.loop_closures.end(), checked.loop_closures.begin(),

@@ -25,6 +25,21 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   /// minimum_travel_heading). Nearer keyframes add up more registration errors per metre,
   /// farther ones overlap less.
   double keyframe_rotation = 0.5;
+  /// The wheel odometry's error model, standard deviations growing with the motion (the
+  /// odometry model of GMapping, whose defaults these are: srr, srt, str, stt). Translation
+  /// error per metre travelled (>= 0; default 0.1) ...
+  double translation_per_translation = 0.1;
+  /// ... and per radian turned, metres (>= 0; default 0.2).
+  double translation_per_rotation = 0.2;
+  /// Rotation error per metre travelled, radians (>= 0; default 0.1) ...
+  double rotation_per_translation = 0.1;
+  /// ... and per radian turned (>= 0; default 0.2).
+  double rotation_per_rotation = 0.2;
+  /// A registration is kept only when it agrees with the wheel odometry: the squared
+  /// Mahalanobis distance of their difference (x, y, yaw), with the sum of both covariances,
+  /// is at most this (> 0; default 16.27, the chi-square quantile of 3 degrees of freedom at
+  /// 0.999). It rejects the slides of a corridor that the scans alone cannot see.
+  double consistency_gate = 16.27;
   CorrelativeOptions search;
   IcpOptions icp;
 
@@ -37,14 +52,33 @@ struct ENGRAM_EXPORT ScanOdometryPose {
   /// failed, with the wheel odometry's motion since the keyframe).
   Transform pose = Transform::Identity();
   /// Covariance of the motion from the previous keyframe to this scan (x, y, z, rx, ry, rz):
-  /// the inverse of the registration's information, or `wheel_covariance` when the scan was
-  /// placed by the wheel odometry. It is the covariance of SensorData's Odometry when the
-  /// keyframes are the frames given to Rtabmap::process.
+  /// the inverse of the registration's information, or the wheel odometry's error model when
+  /// the scan was placed by the wheel odometry. It is the covariance of SensorData's Odometry
+  /// when the keyframes are the frames given to Rtabmap::process.
   Matrix6d covariance = Matrix6d::Identity();
   bool registered = false;  ///< The registration was accepted.
   bool keyframe = false;    ///< The scan is the new keyframe (the first scan is one).
   std::string message;      ///< Why the registration was rejected.
 };
+
+/// A motion measured by the odometry and by a registration, combined.
+struct ENGRAM_EXPORT FusedMotion {
+  Transform motion = Transform::Identity();
+  Matrix6d covariance = Matrix6d::Identity();
+  double distance2 = 0.0;  ///< Squared Mahalanobis distance between the two (x, y, yaw).
+};
+
+/// Combines the odometry's planar `motion` (with `covariance`, 6x6 in (x, y, z, rx, ry, rz))
+/// with an accepted planar `registration` of the same motion: std::nullopt when they disagree
+/// (their difference in x, y, yaw has a squared Mahalanobis distance, with the sum of both
+/// covariances, above `gate`), else their product: the information-weighted mean in the plane
+/// around the odometry's motion, so that a direction the scans constrain weakly (along a
+/// corridor) keeps the odometry's estimate; z, roll and pitch keep the registration's.
+/// Preconditions (checked): the registration is accepted, both matrices are invertible.
+ENGRAM_EXPORT std::optional<FusedMotion> fuseMotion(const Transform& motion,
+                                                    const Matrix6d& covariance,
+                                                    const RegistrationResult& registration,
+                                                    double gate);
 
 /// Not thread-safe; one object per laser.
 class ENGRAM_EXPORT ScanOdometry {
@@ -56,11 +90,13 @@ class ENGRAM_EXPORT ScanOdometry {
   ScanOdometry& operator=(ScanOdometry&&) noexcept;
 
   /// Tracks `scan`, taken at the wheel odometry pose `wheel` (T_wheel_robot; its motion since
-  /// the keyframe is the registration's guess) whose increments have `wheel_covariance`. The
-  /// first scan is placed at `wheel` (so that both odometries start together). Throws
-  /// DataError when the scan is invalid (LaserScan::validate).
-  ScanOdometryPose track(const LaserScan& scan, const Transform& wheel,
-                         const Matrix6d& wheel_covariance);
+  /// the keyframe is the registration's guess). The first scan is placed at `wheel` (so that
+  /// both odometries start together). Throws DataError when the scan is invalid
+  /// (LaserScan::validate) or `wheel` is not finite.
+  ScanOdometryPose track(const LaserScan& scan, const Transform& wheel);
+  /// The wheel odometry's covariance of `motion` (x, y, z, rx, ry, rz) by the error model of
+  /// the options; z, roll and pitch get (1 mm, 1 mrad)^2, the plane constraint.
+  Matrix6d wheelCovariance(const Transform& motion) const;
   /// Forgets the keyframe: the next scan starts again (an odometry reset).
   void reset();
 
