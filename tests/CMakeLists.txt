@@ -62,6 +62,8 @@ engram_add_test(graph optimizer)
 engram_add_test(graph stored_graph)
 engram_add_test(graph toro)
 engram_add_test(registration icp)
+engram_add_test(registration correlative_scan_matcher)
+engram_add_test(registration scan_odometry)
 engram_add_test(registration icp_laser_real)
 engram_add_test(loop likelihood)
 engram_add_test(loop bayes_filter)
@@ -155,3 +157,7 @@ target_link_libraries(engram_simulated_sessions_test PRIVATE engram::engram engr
                                                              GTest::gtest_main engram_project_options)
 gtest_discover_tests(engram_simulated_sessions_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "rtabmap."
                      PROPERTIES LABELS end_to_end)
+# Laser-only mapping through the facade, on a simulated corridor loop.
+engram_add_test(rtabmap proximity)
+engram_add_test(rtabmap laser_only)
+target_link_libraries(engram_laser_only_test PRIVATE engram::sim)

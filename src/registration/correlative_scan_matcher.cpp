@@ -222,6 +222,7 @@ RegistrationResult registerScansSearched(const LaserScan& from, const LaserScan&
                                          const Transform& guess, const CorrelativeOptions& search,
                                          const IcpOptions& icp) {
   requireValid(search);
+  requireValid(icp);
   const std::vector<Eigen::Vector2f> from_points = robotFramePoints(from, "from");
   const std::vector<Eigen::Vector2f> to_points = robotFramePoints(to, "to");
   const std::optional<CorrelativeMatch> match =

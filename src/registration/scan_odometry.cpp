@@ -164,9 +164,18 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
     result.message = registration.message;
   }
   result.pose = odometry.keyframe_pose * motion;
-  result.keyframe =
-      motion.translation().norm() >= odometry.options.keyframe_translation ||
-      Eigen::AngleAxisd(motion.linear()).angle() >= odometry.options.keyframe_rotation;
+  const double distance = motion.translation().norm();
+  const double turn = Eigen::AngleAxisd(motion.linear()).angle();
+  const bool moved = distance >= odometry.options.keyframe_translation ||
+                     turn >= odometry.options.keyframe_rotation;
+  // A scan that did not register (too few returns, a crowd around the robot) would be a poor
+  // reference for the next ones: it replaces the keyframe only once the robot is beyond the
+  // search's window from it, where no scan could be registered against the old one anyway.
+  const bool out_of_reach =
+      std::abs(motion.translation().x()) > odometry.options.search.linear_window ||
+      std::abs(motion.translation().y()) > odometry.options.search.linear_window ||
+      turn > odometry.options.search.angular_window;
+  result.keyframe = moved && (result.registered || out_of_reach);
   if (result.keyframe) {
     odometry.keyframe_scan = scan;
     odometry.keyframe_pose = result.pose;

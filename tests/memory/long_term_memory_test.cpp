@@ -21,7 +21,8 @@ cv::Mat randomDescriptors(std::uint32_t seed) {
   std::uniform_int_distribution<int> byte(0, 255);
   cv::Mat descriptors(kWordsPerImage, 32, CV_8UC1);
   for (int r = 0; r < descriptors.rows; ++r) {
-    for (int c = 0; c < 32; ++c) descriptors.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(byte(random));
+    for (int c = 0; c < 32; ++c)
+      descriptors.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(byte(random));
   }
   return descriptors;
 }
@@ -29,7 +30,8 @@ cv::Mat randomDescriptors(std::uint32_t seed) {
 features::ImageFeatures featuresFrom(const cv::Mat& descriptors) {
   features::ImageFeatures features;
   features.descriptors = descriptors;
-  for (int r = 0; r < descriptors.rows; ++r) features.keypoints.emplace_back(cv::Point2f(r, r), 31.0F);
+  for (int r = 0; r < descriptors.rows; ++r)
+    features.keypoints.emplace_back(cv::Point2f(r, r), 31.0F);
   return features;
 }
 
@@ -100,6 +102,41 @@ TEST_F(LongTermMemoryTest, EveryNodeIsStoredWhenCommittedAndStaysUpToDate) {
   EXPECT_EQ(storage_.sessions()[0].map_id, 0);
 }
 
+// The neighbour link a frame made takes a measured motion (scan registration) before the
+// frame is written: both directions in RAM and the stored link carry it; once written, or for
+// any other link, it is refused.
+TEST_F(LongTermMemoryTest, ARefinedNeighbourLinkIsWhatIsStored) {
+  open(ltmOptions());
+  const NodeId a = place(1);
+  SensorData data;
+  data.id = ++frame_;
+  data.odometry = Odometry{};
+  data.odometry->T_odom_robot.translation() = Eigen::Vector3d(1.0, 0.0, 0.0);
+  const NodeId b = memory_->update(data, featuresFrom(randomDescriptors(2))).node_id;
+  Transform measured = Transform::Identity();
+  measured.translation() = Eigen::Vector3d(0.9, 0.05, 0.0);
+  const Matrix6d information = Matrix6d::Identity() * 400.0;
+  EXPECT_THROW(memory_->refineNeighborLink(a, b, measured, Matrix6d::Constant(NAN)), LogicError)
+      << "not finite";
+  EXPECT_THROW(memory_->refineNeighborLink(b, a, measured, information), LogicError)
+      << "the link goes from a to b";
+  memory_->refineNeighborLink(a, b, measured, information);
+  EXPECT_TRUE(memory_->node(a)->links.at(b).transform.isApprox(measured));
+  EXPECT_TRUE(memory_->node(b)->links.at(a).transform.isApprox(measured.inverse()));
+  EXPECT_EQ(memory_->node(a)->links.at(b).information, information);
+  memory_->commitFrame();
+  const std::vector<Link> stored = storage_.loadLinks(b);
+  ASSERT_EQ(stored.size(), 1U);
+  const Link forward = stored[0].from == a ? stored[0] : stored[0].inverse();
+  EXPECT_TRUE(forward.transform.isApprox(measured, 1e-12));
+  EXPECT_EQ(forward.kind, LinkKind::kNeighbor);
+  EXPECT_THROW(memory_->refineNeighborLink(a, b, measured, information), LogicError)
+      << "already written";
+  const NodeId c = place(3);
+  EXPECT_THROW(memory_->refineNeighborLink(a, c, measured, information), LogicError)
+      << "not neighbours";
+}
+
 TEST_F(LongTermMemoryTest, ARemovedLoopClosureLeavesTheGraphAndTheStorage) {
   open(ltmOptions());
   const NodeId a = place(1);
@@ -143,7 +180,8 @@ TEST_F(LongTermMemoryTest, TransferTakesLowestWeightThenOldestAndSkipsNodesLinke
   EXPECT_EQ(memory_->node(n1), nullptr);
   EXPECT_EQ(memory_->longTermMemorySize(), 3U);
   memory_->commitFrame();
-  EXPECT_EQ(storage_.nodesIn(storage::MemoryLocation::kLongTerm), (std::vector<NodeId>{n1, n3, n5}));
+  EXPECT_EQ(storage_.nodesIn(storage::MemoryLocation::kLongTerm),
+            (std::vector<NodeId>{n1, n3, n5}));
   // Within budget now: nothing more moves.
   EXPECT_TRUE(memory_->transfer(0.0).empty());
 }
@@ -156,7 +194,7 @@ TEST_F(LongTermMemoryTest, TimeLimitMovesAddedPlusRetrievedPlusOneNodes) {
   SensorData data;
   data.id = 99;
   memory_->update(data, featuresFrom(randomDescriptors(99)));  // one node added this frame
-  EXPECT_TRUE(memory_->transfer(100.0).empty());                // not over T
+  EXPECT_TRUE(memory_->transfer(100.0).empty());               // not over T
   EXPECT_EQ(memory_->transfer(100.5), (std::vector<NodeId>{1, 2}));
 }
 
@@ -315,7 +353,7 @@ TEST_F(RetrievalTest, TheTimeLimitCountsRetrievedNodes) {
   SensorData data;
   data.id = 100;
   memory_->update(data, featuresFrom(randomDescriptors(100)));  // added: 1 (8 moves to WM)
-  ASSERT_EQ(memory_->retrieve(3).retrieved.size(), 2U);       // retrieved: 2
+  ASSERT_EQ(memory_->retrieve(3).retrieved.size(), 2U);         // retrieved: 2
   // (1 + 2) + 1 = 4 nodes, among those not immunized or linked to STM: WM is 3, 7, 6, 4, 8.
   // 3, 6, 4 are immunized (hypothesis, retrieved), 8 is linked to the STM node: only 7 remains.
   EXPECT_EQ(memory_->transfer(11.0), (std::vector<NodeId>{7}));
@@ -340,7 +378,7 @@ TEST_F(RetrievalTest, AReturningWordMatchingAnActiveWordMergesIntoIt) {
 
   const RetrievalResult result = memory_->retrieve(7);  // 6 (depth 1), 5 (depth 2)
   ASSERT_EQ(result.retrieved, (std::vector<NodeId>{6, 5}));
-  EXPECT_EQ(result.words_merged, static_cast<std::size_t>(kWordsPerImage));  // node 6's
+  EXPECT_EQ(result.words_merged, static_cast<std::size_t>(kWordsPerImage));       // node 6's
   EXPECT_EQ(result.words_reactivated, static_cast<std::size_t>(kWordsPerImage));  // node 5's
   EXPECT_EQ(memory_->node(6)->words, memory_->node(again)->words);
   for (storage::WordId word : stored_words) EXPECT_FALSE(memory_->dictionary().contains(word));
@@ -453,7 +491,7 @@ TEST_F(LongTermMemoryTest, ASessionThatDiesWithoutClosingDoesNotLeaveAnOlderResu
   memory_->close(state);
   open(ltmOptions());
   EXPECT_EQ(memory_->lastLoopClosureId(), 1);
-  place(3);  // the new session's first batch
+  place(3);         // the new session's first batch
   memory_.reset();  // dies without close()
   ASSERT_TRUE(storage_.resumeState());
   EXPECT_TRUE(storage_.resumeState()->posterior.empty());
@@ -469,20 +507,31 @@ class FailingStorage final : public storage::Storage {
     if (writes_left_-- <= 0) throw IoError("failing.db", "disk full");
     backend_.write(batch);
   }
-  std::optional<storage::NodeRecord> loadNode(NodeId id) const override { return backend_.loadNode(id); }
-  std::optional<SensorData> loadSensorData(NodeId id) const override { return backend_.loadSensorData(id); }
+  std::optional<storage::NodeRecord> loadNode(NodeId id) const override {
+    return backend_.loadNode(id);
+  }
+  std::optional<SensorData> loadSensorData(NodeId id) const override {
+    return backend_.loadSensorData(id);
+  }
   std::vector<Link> loadLinks(NodeId id) const override { return backend_.loadLinks(id); }
-  std::vector<storage::WordRecord> loadWords(const std::vector<storage::WordId>& ids) const override {
+  std::vector<storage::WordRecord> loadWords(
+      const std::vector<storage::WordId>& ids) const override {
     return backend_.loadWords(ids);
   }
-  std::vector<NodeId> nodesIn(storage::MemoryLocation location) const override { return backend_.nodesIn(location); }
+  std::vector<NodeId> nodesIn(storage::MemoryLocation location) const override {
+    return backend_.nodesIn(location);
+  }
   std::int64_t nodeCount() const override { return backend_.nodeCount(); }
   std::int64_t wordCount() const override { return backend_.wordCount(); }
   NodeId maxNodeId() const override { return backend_.maxNodeId(); }
   storage::WordId maxWordId() const override { return backend_.maxWordId(); }
   std::vector<storage::SessionRecord> sessions() const override { return backend_.sessions(); }
-  std::vector<storage::FrameStatistics> statistics() const override { return backend_.statistics(); }
-  std::optional<storage::ResumeState> resumeState() const override { return backend_.resumeState(); }
+  std::vector<storage::FrameStatistics> statistics() const override {
+    return backend_.statistics();
+  }
+  std::optional<storage::ResumeState> resumeState() const override {
+    return backend_.resumeState();
+  }
   std::string describe() const override { return "failing.db"; }
 
  private:
@@ -510,7 +559,8 @@ TEST(LongTermMemory, AFailedWriteStopsTheMemoryAndKeepsTheStoredMapConsistent) {
     memory.update(data, featuresFrom(randomDescriptors(5)));
     FAIL() << "no error";
   } catch (const LogicError& error) {
-    EXPECT_NE(std::string(error.what()).find("failing.db failed earlier"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("failing.db failed earlier"), std::string::npos)
+        << error.what();
   }
   EXPECT_THROW(memory.retrieve(1), LogicError);
   EXPECT_THROW(memory.transfer(0.0), LogicError);
@@ -535,7 +585,8 @@ TEST(LongTermMemory, AStoredNodeReferencingAMissingWordIsADataError) {
     Memory memory(MemoryOptions{}, exactDictionary(), kWordsPerImage, &storage);
     FAIL() << "no error";
   } catch (const DataError& error) {
-    EXPECT_NE(std::string(error.what()).find("node 1 references word 5"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("node 1 references word 5"), std::string::npos)
+        << error.what();
   }
 }
 

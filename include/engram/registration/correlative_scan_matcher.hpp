@@ -33,8 +33,9 @@ struct ENGRAM_EXPORT CorrelativeOptions {
   /// degrees, Cartographer's real-time correlative matcher's angular_search_window). The step
   /// moves the farthest point by one cell: acos(1 - r^2 / (2 d^2)) (Olson 2009).
   double angular_window = 0.35;
-  /// Points farther than this from their scan's origin are left out of the search (ICP still
-  /// uses them), metres (> 0; default 30: it bounds the grid, and the angular step).
+  /// Points farther than this from the robot (the frame the points are given in) are left out
+  /// of the search (ICP still uses them), metres (> 0; default 30: it bounds the grid, and the
+  /// angular step).
   double max_range = 30.0;
   /// Low-resolution cells cover this many cells per side: the branch-and-bound of Olson's
   /// multi-resolution search, exact since a low-resolution cell holds the maximum of the

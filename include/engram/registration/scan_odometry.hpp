@@ -52,12 +52,15 @@ struct ENGRAM_EXPORT ScanOdometryPose {
   /// failed, with the wheel odometry's motion since the keyframe).
   Transform pose = Transform::Identity();
   /// Covariance of the motion from the previous keyframe to this scan (x, y, z, rx, ry, rz):
-  /// the inverse of the registration's information, or the wheel odometry's error model when
-  /// the scan was placed by the wheel odometry. It is the covariance of SensorData's Odometry
+  /// of the registration fused with the wheel odometry (fuseMotion), or the wheel odometry's
+  /// error model when the scan was placed by the wheel odometry. It is the covariance of SensorData's Odometry
   /// when the keyframes are the frames given to Rtabmap::process.
   Matrix6d covariance = Matrix6d::Identity();
   bool registered = false;  ///< The registration was accepted.
-  bool keyframe = false;    ///< The scan is the new keyframe (the first scan is one).
+  /// The scan is the new keyframe: the first scan, then a registered scan that moved
+  /// keyframe_translation or keyframe_rotation from the current one, or an unregistered one
+  /// beyond the search's window from it (no later scan could be registered against it).
+  bool keyframe = false;
   std::string message;      ///< Why the registration was rejected.
 };
 

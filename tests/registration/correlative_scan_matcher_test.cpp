@@ -1,0 +1,497 @@
+// Correlative scan matching (search, then ICP) on synthetic scans of an asymmetric room seen
+// from two poses, and on a real laser log (Freiburg 079, laser/corrected in the shared data).
+#include "engram/registration/correlative_scan_matcher.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+
+#include "engram/core/errors.hpp"
+#include "engram/io/carmen.hpp"
+#include "test_data.hpp"
+
+namespace engram::registration {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+struct Segment {
+  Eigen::Vector2d a, b;
+};
+
+// An L-shaped room (8 m x 3 m and 3 m x 7 m arms, one slanted corner) with two boxes and a
+// free-standing slanted wall: no symmetry, so x, y and yaw are fixed by the walls.
+std::vector<Segment> room() {
+  const std::vector<Eigen::Vector2d> corners = {{0.0, 0.0}, {8.0, 0.0}, {8.6, 1.4}, {8.0, 3.0},
+                                                {3.0, 3.0}, {3.0, 7.0}, {0.0, 7.0}};
+  std::vector<Segment> walls;
+  for (std::size_t i = 0; i < corners.size(); ++i)
+    walls.push_back({corners[i], corners[(i + 1) % corners.size()]});
+  const auto box = [&walls](double x0, double y0, double x1, double y1) {
+    walls.push_back({{x0, y0}, {x1, y0}});
+    walls.push_back({{x1, y0}, {x1, y1}});
+    walls.push_back({{x1, y1}, {x0, y1}});
+    walls.push_back({{x0, y1}, {x0, y0}});
+  };
+  box(0.5, 4.0, 0.9, 4.4);
+  box(5.0, 0.4, 5.5, 0.8);
+  walls.push_back({{2.2, 5.5}, {2.7, 6.3}});
+  return walls;
+}
+
+// Range along the ray from `origin` with direction `direction` to the nearest wall, or +inf.
+double castRay(const std::vector<Segment>& walls, const Eigen::Vector2d& origin,
+               const Eigen::Vector2d& direction) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Segment& wall : walls) {
+    const Eigen::Vector2d edge = wall.b - wall.a;
+    const double denominator = direction.x() * edge.y() - direction.y() * edge.x();
+    if (std::abs(denominator) < 1e-12) continue;
+    const Eigen::Vector2d offset = wall.a - origin;
+    const double range = (offset.x() * edge.y() - offset.y() * edge.x()) / denominator;
+    const double along = (offset.x() * direction.y() - offset.y() * direction.x()) / denominator;
+    if (range > 1e-9 && along >= 0.0 && along <= 1.0) best = std::min(best, range);
+  }
+  return best;
+}
+
+constexpr int kBeams = 360;
+
+// The ranges a 360-beam laser at T_world_robot * T_robot_laser reads, with Gaussian noise.
+LaserScan laserScan(const Transform& T_world_robot, double noise = 0.0, std::uint32_t seed = 1,
+                    const Transform& T_robot_laser = Transform::Identity()) {
+  LaserScan scan;
+  scan.angle_min = static_cast<float>(-M_PI);
+  scan.angle_increment = static_cast<float>(2.0 * M_PI / kBeams);
+  scan.range_min = 0.05F;
+  scan.range_max = 30.0F;
+  scan.T_robot_laser = T_robot_laser;
+  const std::vector<Segment> walls = room();
+  std::mt19937 random(seed);
+  std::normal_distribution<double> jitter(0.0, 1.0);
+  const Eigen::Vector3d pose = toPlanarVector(T_world_robot * T_robot_laser);
+  for (int i = 0; i < kBeams; ++i) {
+    const double angle = scan.angle_min + i * static_cast<double>(scan.angle_increment);
+    const double range =
+        castRay(walls, pose.head<2>(),
+                Eigen::Vector2d(std::cos(pose.z() + angle), std::sin(pose.z() + angle)));
+    scan.ranges.push_back(std::isfinite(range) ? static_cast<float>(range + noise * jitter(random))
+                                               : 0.0F);
+  }
+  return scan;
+}
+
+// The same scan as points in the laser frame.
+std::vector<Eigen::Vector2f> simulateScan(const Transform& T_world_laser, double noise = 0.0,
+                                          std::uint32_t seed = 1) {
+  return laserScan(T_world_laser, noise, seed).toPoints();
+}
+
+double translationError(const Transform& estimate, const Transform& truth) {
+  return (truth.inverse() * estimate).translation().norm();
+}
+double rotationError(const Transform& estimate, const Transform& truth) {
+  return rotationAngle(truth.inverse() * estimate);
+}
+
+// The angular step of the search on `to` points (Olson 2009): the farthest point moves by one
+// cell.
+double angularStep(const std::vector<Eigen::Vector2f>& to, const CorrelativeOptions& options) {
+  double farthest = options.resolution;
+  for (const Eigen::Vector2f& p : to) {
+    if (p.allFinite() && p.norm() <= options.max_range)
+      farthest = std::max(farthest, static_cast<double>(p.norm()));
+  }
+  const double r = options.resolution;
+  return std::acos(1.0 - r * r / (2.0 * farthest * farthest));
+}
+
+// `from` in the short arm of the L, `to` offset by 30 cm, -20 cm and 12 degrees from it.
+const Transform kPoseFrom = makePlanarTransform(1.6, 1.4, 0.2);
+const Transform kOffset = makePlanarTransform(0.3, -0.2, 12.0 * kDegree);  // T_from_to
+const Transform kPoseTo = kPoseFrom * kOffset;
+
+TEST(CorrelativeOptions, DefaultsAreValid) {
+  EXPECT_EQ(CorrelativeOptions().validate(), std::nullopt);
+  // The bounds themselves are allowed: no window (the guess is the only pose), no pyramid.
+  CorrelativeOptions options;
+  options.linear_window = 0.0;
+  options.angular_window = 0.0;
+  options.coarse_factor = 1;
+  EXPECT_EQ(options.validate(), std::nullopt);
+}
+
+TEST(CorrelativeOptions, ValidateNamesTheViolatedField) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    const char* field;
+    void (*mutate)(CorrelativeOptions&, double);
+    double value;
+  };
+  const std::vector<Case> cases = {
+      {"resolution", [](CorrelativeOptions& o, double v) { o.resolution = v; }, 0.0},
+      {"resolution", [](CorrelativeOptions& o, double v) { o.resolution = v; }, -0.05},
+      {"resolution", [](CorrelativeOptions& o, double v) { o.resolution = v; }, nan},
+      {"resolution", [](CorrelativeOptions& o, double v) { o.resolution = v; }, inf},
+      {"linear_window", [](CorrelativeOptions& o, double v) { o.linear_window = v; }, -0.1},
+      {"linear_window", [](CorrelativeOptions& o, double v) { o.linear_window = v; }, nan},
+      {"angular_window", [](CorrelativeOptions& o, double v) { o.angular_window = v; }, -0.1},
+      {"angular_window", [](CorrelativeOptions& o, double v) { o.angular_window = v; }, nan},
+      {"max_range", [](CorrelativeOptions& o, double v) { o.max_range = v; }, 0.0},
+      {"max_range", [](CorrelativeOptions& o, double v) { o.max_range = v; }, -1.0},
+      {"max_range", [](CorrelativeOptions& o, double v) { o.max_range = v; }, nan},
+      {"coarse_factor",
+       [](CorrelativeOptions& o, double v) { o.coarse_factor = static_cast<int>(v); }, 0.0},
+      {"coarse_factor",
+       [](CorrelativeOptions& o, double v) { o.coarse_factor = static_cast<int>(v); }, -3.0},
+  };
+  for (const Case& c : cases) {
+    CorrelativeOptions options;
+    c.mutate(options, c.value);
+    const std::optional<std::string> error = options.validate();
+    ASSERT_TRUE(error.has_value()) << c.field << " = " << c.value << " accepted";
+    EXPECT_NE(error->find(std::string("CorrelativeOptions::") + c.field), std::string::npos)
+        << *error;
+    EXPECT_NE(error->find("violated"), std::string::npos) << *error;
+  }
+}
+
+TEST(MatchScansCorrelative, InvalidOptionsThrow) {
+  const LaserScan scan = laserScan(kPoseFrom);
+  const std::vector<Eigen::Vector2f> points = scan.toPoints();
+  CorrelativeOptions options;
+  options.resolution = 0.0;
+  EXPECT_THROW(matchScansCorrelative(points, points, Transform::Identity(), options),
+               InvalidOptionsError);
+  options = CorrelativeOptions();
+  options.coarse_factor = 0;
+  EXPECT_THROW(matchScansCorrelative(points, points, Transform::Identity(), options),
+               InvalidOptionsError);
+  EXPECT_THROW(registerScansSearched(scan, scan, Transform::Identity(), options, IcpOptions()),
+               InvalidOptionsError);
+  IcpOptions icp;
+  icp.trim_ratio = 0.0;
+  EXPECT_THROW(registerScansSearched(scan, scan, Transform::Identity(), CorrelativeOptions(), icp),
+               InvalidOptionsError);
+}
+
+TEST(MatchScansCorrelative, NonFiniteGuessIsAPreconditionFailure) {
+  const std::vector<Eigen::Vector2f> points = simulateScan(kPoseFrom);
+  Transform guess = Transform::Identity();
+  guess.translation().y() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(matchScansCorrelative(points, points, guess), LogicError);
+}
+
+TEST(MatchScansCorrelative, RecoversAnOffsetWithinOneStepFromTheIdentity) {
+  const std::vector<Eigen::Vector2f> from = simulateScan(kPoseFrom, 0.01, 1);
+  const std::vector<Eigen::Vector2f> to = simulateScan(kPoseTo, 0.01, 2);
+  const CorrelativeOptions options;
+  const std::optional<CorrelativeMatch> match =
+      matchScansCorrelative(from, to, Transform::Identity(), options);
+  ASSERT_TRUE(match.has_value());
+  const double step = angularStep(to, options);
+  ASSERT_LT(step, 0.5 * kDegree) << "the room is large enough for a fine angular step";
+  const Eigen::Vector3d found = toPlanarVector(match->transform);
+  const Eigen::Vector3d truth = toPlanarVector(kOffset);
+  EXPECT_LE(std::abs(found.x() - truth.x()), options.resolution) << found.transpose();
+  EXPECT_LE(std::abs(found.y() - truth.y()), options.resolution) << found.transpose();
+  EXPECT_LE(std::abs(normalizeAngle(found.z() - truth.z())), step) << found.transpose();
+  EXPECT_EQ(match->transform.translation().z(), 0.0);
+  EXPECT_EQ(match->points, to.size());
+  // Most points land on a wall of `from` (score 1 on a point, exp(-1/8) half a cell away).
+  EXPECT_GT(match->score, 0.6);
+  EXPECT_LE(match->score, 1.0);
+  // The identity, the guess, scores far lower: the search moved for a reason.
+  CorrelativeOptions no_window = options;
+  no_window.linear_window = 0.0;
+  no_window.angular_window = 0.0;
+  const std::optional<CorrelativeMatch> at_guess =
+      matchScansCorrelative(from, to, Transform::Identity(), no_window);
+  ASSERT_TRUE(at_guess.has_value());
+  EXPECT_LT(at_guess->score, 0.5 * match->score);
+}
+
+TEST(MatchScansCorrelative, BranchAndBoundIsExact) {
+  // coarse_factor 1: every block is one translation, bounded by its own score, so the search
+  // is exhaustive. The pruned search must find the same pose and score.
+  const std::vector<Eigen::Vector2f> from = simulateScan(kPoseFrom, 0.01, 3);
+  const std::vector<Eigen::Vector2f> to = simulateScan(kPoseTo, 0.01, 4);
+  CorrelativeOptions options;
+  options.linear_window = 0.4;
+  options.angular_window = 0.25;
+  const Transform guess = makePlanarTransform(0.1, 0.05, 0.1);
+  const std::optional<CorrelativeMatch> pruned = matchScansCorrelative(from, to, guess, options);
+  options.coarse_factor = 1;
+  const std::optional<CorrelativeMatch> exhaustive =
+      matchScansCorrelative(from, to, guess, options);
+  ASSERT_TRUE(pruned.has_value());
+  ASSERT_TRUE(exhaustive.has_value());
+  EXPECT_NEAR(pruned->score, exhaustive->score, 1e-6);
+  EXPECT_LT(translationError(pruned->transform, exhaustive->transform), 1e-9);
+  EXPECT_LT(rotationError(pruned->transform, exhaustive->transform), 1e-9);
+}
+
+TEST(MatchScansCorrelative, ZeroWindowsReturnTheGuessProjectedOnThePlane) {
+  const std::vector<Eigen::Vector2f> from = simulateScan(kPoseFrom);
+  const std::vector<Eigen::Vector2f> to = simulateScan(kPoseTo);
+  CorrelativeOptions options;
+  options.linear_window = 0.0;
+  options.angular_window = 0.0;
+  const Transform guess = makeTransform(0.2, -0.1, 0.4, 0.03, -0.02, 0.15);
+  const std::optional<CorrelativeMatch> match = matchScansCorrelative(from, to, guess, options);
+  ASSERT_TRUE(match.has_value());
+  const XyzRpy pose = toXyzRpy(match->transform);
+  EXPECT_NEAR(pose.x, 0.2, 1e-9);
+  EXPECT_NEAR(pose.y, -0.1, 1e-9);
+  EXPECT_EQ(pose.z, 0.0);
+  EXPECT_NEAR(pose.roll, 0.0, 1e-12);
+  EXPECT_NEAR(pose.pitch, 0.0, 1e-12);
+  EXPECT_NEAR(pose.yaw, yawOf(guess), 1e-9);
+}
+
+TEST(MatchScansCorrelative, StaysWithinTheWindowOfTheGuess) {
+  // The truth is 2 m away on x; the window reaches 0.5 m: the search cannot find it, and
+  // answers within its window.
+  const Transform far_offset = makePlanarTransform(2.0, 0.1, 0.05);
+  const Transform pose_to = kPoseFrom * far_offset;
+  const std::vector<Eigen::Vector2f> from = simulateScan(kPoseFrom, 0.01, 5);
+  const std::vector<Eigen::Vector2f> to = simulateScan(pose_to, 0.01, 6);
+  CorrelativeOptions options;
+  options.linear_window = 0.5;
+  options.angular_window = 0.2;
+  const std::optional<CorrelativeMatch> match =
+      matchScansCorrelative(from, to, Transform::Identity(), options);
+  ASSERT_TRUE(match.has_value());
+  const Eigen::Vector3d found = toPlanarVector(match->transform);
+  EXPECT_LE(std::abs(found.x()), options.linear_window + 1e-9) << found.transpose();
+  EXPECT_LE(std::abs(found.y()), options.linear_window + 1e-9) << found.transpose();
+  EXPECT_LE(std::abs(found.z()), options.angular_window + 1e-9) << found.transpose();
+  EXPECT_GT(translationError(match->transform, far_offset), 1.0);
+  // Centred on the truth, the same window finds it.
+  const std::optional<CorrelativeMatch> centred =
+      matchScansCorrelative(from, to, makePlanarTransform(1.8, 0.3, 0.0), options);
+  ASSERT_TRUE(centred.has_value());
+  EXPECT_LT(translationError(centred->transform, far_offset), 2.0 * options.resolution);
+  EXPECT_GT(centred->score, match->score);
+}
+
+TEST(MatchScansCorrelative, DoesNotDependOnWhereTheGuessLiesInTheWindow) {
+  const std::vector<Eigen::Vector2f> from = simulateScan(kPoseFrom, 0.01, 7);
+  const std::vector<Eigen::Vector2f> to = simulateScan(kPoseTo, 0.01, 8);
+  const CorrelativeOptions options;
+  const Eigen::Vector3d truth = toPlanarVector(kOffset);
+  // Two guesses on opposite sides of the truth: +-(25 cm, 20 cm, 8 degrees).
+  const Transform above =
+      makePlanarTransform(truth.x() + 0.25, truth.y() + 0.2, truth.z() + 8.0 * kDegree);
+  const Transform below =
+      makePlanarTransform(truth.x() - 0.25, truth.y() - 0.2, truth.z() - 8.0 * kDegree);
+  const std::optional<CorrelativeMatch> a = matchScansCorrelative(from, to, above, options);
+  const std::optional<CorrelativeMatch> b = matchScansCorrelative(from, to, below, options);
+  ASSERT_TRUE(a.has_value());
+  ASSERT_TRUE(b.has_value());
+  const double step = angularStep(to, options);
+  const Eigen::Vector3d pa = toPlanarVector(a->transform), pb = toPlanarVector(b->transform);
+  EXPECT_LE(std::abs(pa.x() - pb.x()), options.resolution + 1e-9)
+      << pa.transpose() << " vs " << pb.transpose();
+  EXPECT_LE(std::abs(pa.y() - pb.y()), options.resolution + 1e-9);
+  EXPECT_LE(std::abs(normalizeAngle(pa.z() - pb.z())), step + 1e-9);
+  // ... and both are the truth within one step, 25 cm and 8 degrees from their guesses.
+  EXPECT_LE(std::abs(pa.x() - truth.x()), options.resolution);
+  EXPECT_LE(std::abs(pb.y() - truth.y()), options.resolution);
+  EXPECT_LE(std::abs(normalizeAngle(pb.z() - truth.z())), step);
+}
+
+TEST(MatchScansCorrelative, ReturnsNulloptWithFewerThanThreeUsablePoints) {
+  const std::vector<Eigen::Vector2f> scan = simulateScan(kPoseFrom);
+  const Transform guess = Transform::Identity();
+  EXPECT_FALSE(matchScansCorrelative({}, scan, guess).has_value());
+  EXPECT_FALSE(matchScansCorrelative(scan, {}, guess).has_value());
+  EXPECT_FALSE(matchScansCorrelative(scan, {scan[0], scan[1]}, guess).has_value());
+  EXPECT_FALSE(matchScansCorrelative({scan[0], scan[1]}, scan, guess).has_value());
+  // Beyond max_range (30 m by default): left out, as are NaN points.
+  const std::vector<Eigen::Vector2f> far(50, Eigen::Vector2f(40.0F, 5.0F));
+  EXPECT_FALSE(matchScansCorrelative(scan, far, guess).has_value());
+  EXPECT_FALSE(matchScansCorrelative(far, scan, guess).has_value());
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Eigen::Vector2f> nans(50, Eigen::Vector2f(nan, 1.0F));
+  EXPECT_FALSE(matchScansCorrelative(scan, nans, guess).has_value());
+  nans.push_back(scan[0]);
+  nans.push_back(scan[1]);
+  nans.push_back(far[0]);
+  EXPECT_FALSE(matchScansCorrelative(scan, nans, guess).has_value()) << "2 usable points";
+  // Three usable points are enough, and only those are counted.
+  nans.push_back(scan[90]);
+  const std::optional<CorrelativeMatch> three = matchScansCorrelative(scan, nans, guess);
+  ASSERT_TRUE(three.has_value());
+  EXPECT_EQ(three->points, 3U);
+  // A smaller max_range leaves out points that the default keeps.
+  CorrelativeOptions options;
+  options.max_range = 0.01;
+  EXPECT_FALSE(matchScansCorrelative(scan, scan, guess, options).has_value());
+}
+
+TEST(RegisterScansSearched, RecoversAnOffsetBeyondTheCorrectionLimitsOfIcp) {
+  const LaserScan from = laserScan(kPoseFrom, 0.01, 11);
+  const LaserScan to = laserScan(kPoseTo, 0.01, 12);
+  const RegistrationResult searched =
+      registerScansSearched(from, to, Transform::Identity(), CorrelativeOptions(), IcpOptions());
+  ASSERT_TRUE(searched.accepted()) << searched.message;
+  EXPECT_LT(translationError(searched.transform, kOffset), 0.01);
+  EXPECT_LT(rotationError(searched.transform, kOffset), 0.2 * kDegree);
+  EXPECT_TRUE(searched.message.empty());
+  EXPECT_GT(searched.inliers, kBeams / 2);
+
+  // ICP alone from the same guess: the 36 cm / 12 degree correction exceeds its limits.
+  const RegistrationResult icp = registerScans2d(from, to, Transform::Identity(), IcpOptions());
+  EXPECT_EQ(icp.status, RegistrationStatus::kCorrectionTooLarge) << icp.message;
+}
+
+TEST(RegisterScansSearched, RecoversARotationThatIcpAloneAcceptsWrong) {
+  // 19 degrees (within the search's 20), no translation: ICP from the identity stays in a
+  // local optimum within its correction limits, and accepts it.
+  const Transform offset = makePlanarTransform(0.0, 0.0, 19.0 * kDegree);
+  const LaserScan from = laserScan(kPoseFrom, 0.01, 11);
+  const LaserScan to = laserScan(kPoseFrom * offset, 0.01, 12);
+  const RegistrationResult searched =
+      registerScansSearched(from, to, Transform::Identity(), CorrelativeOptions(), IcpOptions());
+  ASSERT_TRUE(searched.accepted()) << searched.message;
+  EXPECT_LT(translationError(searched.transform, offset), 0.01);
+  EXPECT_LT(rotationError(searched.transform, offset), 0.2 * kDegree);
+  const RegistrationResult icp = registerScans2d(from, to, Transform::Identity(), IcpOptions());
+  if (icp.accepted()) {
+    EXPECT_GT(rotationError(icp.transform, offset), 10.0 * kDegree);
+  }
+}
+
+TEST(RegisterScansSearched, RegistersLaserScansInTheirRobotFrames) {
+  // The laser sits 30 cm ahead of the robot centre, turned by 0.1 rad.
+  const Transform T_robot_laser = makePlanarTransform(0.3, 0.05, 0.1);
+  const LaserScan from = laserScan(kPoseFrom, 0.01, 13, T_robot_laser);
+  const LaserScan to = laserScan(kPoseTo, 0.01, 14, T_robot_laser);
+  const RegistrationResult result =
+      registerScansSearched(from, to, Transform::Identity(), CorrelativeOptions(), IcpOptions());
+  ASSERT_TRUE(result.accepted()) << result.message;
+  EXPECT_LT(translationError(result.transform, kOffset), 0.01);
+  EXPECT_LT(rotationError(result.transform, kOffset), 0.2 * kDegree);
+
+  LaserScan broken = to;
+  broken.T_robot_laser.translation().x() = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(registerScansSearched(from, broken, Transform::Identity(), CorrelativeOptions(),
+                                     IcpOptions()),
+               DataError);
+}
+
+TEST(RegisterScansSearched, RejectsScansWithFewerThanThreeUsablePoints) {
+  const LaserScan scan = laserScan(kPoseFrom);
+  const auto expectRejected = [](const RegistrationResult& result) {
+    EXPECT_EQ(result.status, RegistrationStatus::kTooFewCorrespondences) << result.message;
+    EXPECT_FALSE(result.accepted());
+    EXPECT_FALSE(result.message.empty());
+    EXPECT_NE(result.message.find("fewer than 3"), std::string::npos) << result.message;
+    EXPECT_TRUE(result.transform.isApprox(Transform::Identity()));
+  };
+  const CorrelativeOptions search;
+  const IcpOptions icp;
+  const Transform guess = makePlanarTransform(0.1, 0.0, 0.0);
+  expectRejected(registerScansSearched(LaserScan(), scan, guess, search, icp));
+  expectRejected(registerScansSearched(scan, LaserScan(), guess, search, icp));
+  // Every reading invalid (NaN): no point at all.
+  LaserScan nans = scan;
+  std::fill(nans.ranges.begin(), nans.ranges.end(), std::numeric_limits<float>::quiet_NaN());
+  expectRejected(registerScansSearched(scan, nans, guess, search, icp));
+  // Two points.
+  LaserScan two;
+  two.points = {Eigen::Vector2f(1.0F, 0.0F), Eigen::Vector2f(0.0F, 1.0F)};
+  expectRejected(registerScansSearched(two, scan, guess, search, icp));
+  // Valid returns, all beyond the search's max_range: the search has nothing, although ICP
+  // alone would have every point.
+  CorrelativeOptions short_range;
+  short_range.max_range = 1.0;
+  LaserScan far = scan;
+  for (float& range : far.ranges) range += 2.0F;
+  expectRejected(registerScansSearched(far, far, Transform::Identity(), short_range, icp));
+  EXPECT_TRUE(registerScans2d(far, far, Transform::Identity(), icp).accepted());
+}
+
+// Real data: scans 5 apart of the corrected Freiburg 079 log, guess = corrected relative pose
+// turned by +2 or -2 degrees. ICP keeps part of the rotation error of its guess, so its mean
+// signed error follows the sign of the bias; the search does not depend on the guess.
+// Measured (2 x 500 pairs, ~2 s each in Release): searched +0.0019 / +0.0050 deg (500 and
+// 500 accepted), ICP +0.0473 / -0.0295 deg (498 and 498 accepted); with no bias, ICP +0.0106,
+// the reference's own offset.
+TEST(CorrelativeScanMatcherRealData, Freiburg079RotationBiasOfTheGuessIsRemoved) {
+  ENGRAM_REQUIRE_DATA(path, "laser/corrected/freiburg-079-corrected.log.gz");
+  io::CarmenReadOptions read;
+  read.skip_unknown_messages = true;
+  const io::CarmenLog log = io::readCarmenLog(path.string(), read);
+  std::vector<const io::CarmenLaser*> lasers;
+  for (const io::CarmenLaser& laser : log.lasers) {
+    if (laser.source == io::CarmenLaser::Source::kFrontLaser) lasers.push_back(&laser);
+  }
+  constexpr std::size_t kGap = 5;
+  constexpr std::size_t kPairs = 500;
+  ASSERT_GE(lasers.size(), kPairs + kGap);
+  const auto robotPose = [](const io::CarmenLaser& laser) {
+    return laser.T_world_laser * laser.scan.T_robot_laser.inverse();
+  };
+  struct Means {
+    double searched_deg = 0.0, icp_deg = 0.0;
+  };
+  // Mean signed yaw error (degrees) of each method over the accepted pairs.
+  const auto measure = [&](double bias_deg) {
+    const Transform bias = makePlanarTransform(0.0, 0.0, bias_deg * kDegree);
+    double searched_sum = 0.0, icp_sum = 0.0;
+    std::size_t searched_count = 0, icp_count = 0;
+    const auto start = std::chrono::steady_clock::now();
+    for (std::size_t i = 0; i < kPairs; ++i) {
+      const io::CarmenLaser& from = *lasers[i];
+      const io::CarmenLaser& to = *lasers[i + kGap];
+      const Transform truth = robotPose(from).inverse() * robotPose(to);
+      const Transform guess = truth * bias;
+      const RegistrationResult searched =
+          registerScansSearched(from.scan, to.scan, guess, CorrelativeOptions(), IcpOptions());
+      if (searched.accepted()) {
+        searched_sum += normalizeAngle(yawOf(truth.inverse() * searched.transform));
+        ++searched_count;
+      }
+      const RegistrationResult icp = registerScans2d(from.scan, to.scan, guess, IcpOptions());
+      if (icp.accepted()) {
+        icp_sum += normalizeAngle(yawOf(truth.inverse() * icp.transform));
+        ++icp_count;
+      }
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_GE(searched_count, 95 * kPairs / 100) << "bias " << bias_deg;
+    EXPECT_GE(icp_count, 95 * kPairs / 100) << "bias " << bias_deg;
+    Means means;
+    means.searched_deg =
+        searched_sum / static_cast<double>(std::max<std::size_t>(1, searched_count)) / kDegree;
+    means.icp_deg = icp_sum / static_cast<double>(std::max<std::size_t>(1, icp_count)) / kDegree;
+    std::printf(
+        "[          ] bias %+.0f deg, %zu pairs in %.2f s: searched %zu accepted, mean yaw "
+        "error %+.4f deg; ICP %zu accepted, %+.4f deg\n",
+        bias_deg, kPairs, seconds, searched_count, means.searched_deg, icp_count, means.icp_deg);
+    return means;
+  };
+  const Means plus = measure(2.0);
+  const Means minus = measure(-2.0);
+  ::testing::Test::RecordProperty("searched_mean_yaw_error_deg", std::to_string(plus.searched_deg));
+  ::testing::Test::RecordProperty("icp_mean_yaw_error_deg", std::to_string(plus.icp_deg));
+  EXPECT_LT(std::abs(plus.searched_deg), 0.05);
+  EXPECT_LT(std::abs(minus.searched_deg), 0.05);
+  // The search's result does not move with the guess; ICP's follows its sign.
+  EXPECT_LT(std::abs(plus.searched_deg - minus.searched_deg), 0.02);
+  EXPECT_GT(plus.icp_deg - minus.icp_deg, 0.05);
+  EXPECT_GT(plus.icp_deg, plus.searched_deg + 0.03);
+  EXPECT_LT(minus.icp_deg, minus.searched_deg - 0.02);
+}
+
+}  // namespace
+}  // namespace engram::registration
