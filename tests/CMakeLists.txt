@@ -131,6 +131,22 @@ if(ENGRAM_BUILD_EXAMPLES)
              grep -q '\"independent\": {\"sessions\": 2, \"connected_sessions\": 1, \"nodes\": 30' '${experiments_folder}/out/summary.json' && \
              test -s '${experiments_folder}/out/multi_session/map/graph.png'")
   set_tests_properties(experiments_simulated_sessions PROPERTIES LABELS "end_to_end")
+  # Laser-only mapping of the Freiburg benchmark's logs: better relations than the wheels.
+  foreach(log IN ITEMS "fr079;freiburg-079" "intel;intel")
+    list(GET log 0 raw)
+    list(GET log 1 corrected)
+    set(raw_log "${ENGRAM_DEFAULT_DATA_DIR}/laser/${raw}.clf.bz2")
+    set(corrected_log "${ENGRAM_DEFAULT_DATA_DIR}/laser/corrected/${corrected}-corrected.log.gz")
+    if(EXISTS "${raw_log}" AND EXISTS "${corrected_log}")
+      add_test(NAME map_laser_log_${raw}
+               COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/rtabmap/map_laser_log.sh"
+                       "$<TARGET_FILE:engram-map>" "$<TARGET_FILE:engram-eval>" "${raw_log}"
+                       "${corrected_log}" "${CMAKE_CURRENT_BINARY_DIR}/map_laser_log_${raw}")
+      set_tests_properties(map_laser_log_${raw} PROPERTIES LABELS "end_to_end")
+    else()
+      message(STATUS "Laser log ${raw_log} not found: end-to-end test map_laser_log_${raw} skipped")
+    endif()
+  endforeach()
 endif()
 
 # engram::sim (a separate library).

@@ -69,6 +69,17 @@ RtabmapOptions everyFieldChanged() {
   options.graph.strategy = graph::OptimizerStrategy::kToro;
   options.graph.rejection_sigmas = 2.5;
   options.local_map.join_min_loop_closures = 5;
+  options.local_map.proximity_loop_closures = true;
+  options.local_map.proximity_radius = 7.5;
+  options.local_map.proximity_max_angle = 0.5;
+  options.local_map.proximity_max_candidates = 2;
+  options.local_map.icp_odometry_refinement = true;
+  options.local_map.icp_odometry_gate = 11.34;
+  options.registration.correlative.resolution = 0.03;
+  options.registration.correlative.linear_window = 0.8;
+  options.registration.correlative.angular_window = 0.2;
+  options.registration.correlative.max_range = 20.0;
+  options.registration.correlative.coarse_factor = 4;
   options.graph.toro.iterations = 50;
   options.graph.toro.epsilon = 1e-4;
   options.graph.toro_iterations_before_refinement = 5;
@@ -130,7 +141,7 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
   }
   EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop",
                                              "registration", "storage", "graph", "local_map"}));
-  EXPECT_EQ(describeOptions().size(), 70U);
+  EXPECT_EQ(describeOptions().size(), 81U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {

@@ -72,9 +72,13 @@ TEST_F(SimulatedSlam, BadFramesAreRefusedAndTheDatabaseIsUnchanged) {
     Rtabmap rtabmap(optionsFor(database));
     for (std::size_t k = 0; k < 5; ++k) rtabmap.process(frames.frame(k));
 
+    // An empty image: with depth (registered to no image), or without the laser scan that
+    // would make the frame laser-only.
     SensorData no_image = frames.frame(5);
     no_image.image.release();
+    expectRefused(rtabmap, no_image, "image");
     no_image.depth.release();
+    no_image.scan = LaserScan();
     expectRefused(rtabmap, no_image, "image");
 
     SensorData small_depth = frames.frame(5);

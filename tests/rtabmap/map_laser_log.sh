@@ -1,0 +1,28 @@
+#!/bin/sh
+# End to end: engram-map maps a CARMEN log laser-only (scan odometry, proximity loop closures)
+# and its trajectory reproduces the corrected log's relations better than the raw wheel
+# odometry does, in translation and in rotation (the relations metric of Kuemmerle et al. 2009,
+# scans matched by their readings). Also checks the export.
+#   map_laser_log.sh ENGRAM_MAP ENGRAM_EVAL RAW_LOG CORRECTED_LOG OUT_DIR
+set -eu
+map=$1 eval=$2 raw=$3 corrected=$4 out=$5
+rm -rf "$out" && mkdir -p "$out"
+"$map" -q --db "$out/map.db" --export "$out/export" "$raw" > "$out/map.txt"
+cat "$out/map.txt"
+for file in trajectory.txt poses.txt graph.g2o occupancy.png occupancy.pgm summary.json; do
+  test -s "$out/export/$file" || { echo "missing $out/export/$file"; exit 1; }
+done
+grep -q "proximity loop closures" "$out/map.txt"
+"$eval" relations "$corrected" "$out/export/trajectory.txt" --scans "$raw" --json > "$out/engram.json"
+"$eval" relations "$corrected" "$raw" --scans "$raw" --json > "$out/odometry.json"
+# The mean of one statistic of the JSON: mean_of FILE KEY.
+mean_of() {
+  sed -e "s/.*\"$2\": {[^}]*\"mean\": \([-0-9.e+]*\).*/\1/" "$1"
+}
+for key in translation_m rotation_rad; do
+  engram=$(mean_of "$out/engram.json" $key)
+  odometry=$(mean_of "$out/odometry.json" $key)
+  echo "$key: engram $engram, wheel odometry $odometry"
+  awk -v a="$engram" -v b="$odometry" 'BEGIN { exit !(a < b) }' || {
+    echo "the map's $key error is not below the wheel odometry's"; exit 1; }
+done
