@@ -26,8 +26,10 @@ struct ENGRAM_EXPORT RelationsOptions {
   /// Largest difference between a relation's stamp and the estimate's nearest pose used for
   /// it, seconds (> 0). Relations and estimate come from the same log, but the corrected logs
   /// of the benchmark print stamps with 6 significant digits (0.01 s resolution from 1000 s to
-  /// 10000 s). Their laser scans are 0.2 s apart (intel) or more than 0.04 s (fr079), so the
-  /// nearest pose is still the right one.
+  /// 10000 s). Their laser scans are 0.2 s apart on average (intel) or more than 0.04 s
+  /// (fr079), but the Intel log's clock repeats (several scans share a stamp): there the
+  /// nearest pose can be another scan's, and the scans must be matched otherwise (engram-eval
+  /// relations --scans matches them by their readings).
   double max_difference = 0.05;
 
   std::optional<std::string> validate() const;
