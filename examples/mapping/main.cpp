@@ -9,10 +9,11 @@
 // depth/, rgb.txt, depth.txt, odometry.txt, optional laser.txt and groundtruth.txt,
 // calibration.txt) or a CARMEN log (laser-only mapping: its laser lines with odometry, one
 // frame every --min-translation / --min-rotation of odometry); each starts a new session of
-// the map, and a database that already holds a map is continued. --localization localizes the frames in the database's map instead, adding
-// nothing to it (Rtabmap::setLocalization), and prints how many were localized. --realtime paces the frames at their recorded stamps (as fast as possible
-// by default). --export DIR writes the optimised global map: poses.txt (TUM, the nodes joined
-// to the newest one), graph.g2o (every node and link, optimised), and the report of
+// the map, and a database that already holds a map is continued. --localization localizes the
+// frames in the database's map instead, adding nothing to it (Rtabmap::setLocalization), and prints
+// how many were localized. --realtime paces the frames at their recorded stamps (as fast as
+// possible by default). --export DIR writes the optimised global map: poses.txt (TUM, the nodes
+// joined to the newest one), graph.g2o (every node and link, optimised), and the report of
 // engram-report (figures, occupancy grid PGM/YAML/PNG, cloud.ply, summary). On a terminal a
 // progress line shows frames/s, the ETA and the WM size. Exit status: 0, 2 on bad input.
 #include <engram/core/errors.hpp>
@@ -145,6 +146,12 @@ Arguments parseArguments(int argc, char** argv) {
   engram::requireValid(arguments.options);
   if (arguments.print_options) return arguments;
   if (arguments.options.storage.database_path.empty()) throw UsageError("--db MAP.db is required");
+  if (arguments.localization &&
+      std::any_of(arguments.sessions.begin(), arguments.sessions.end(), mapping::isCarmenLog)) {
+    throw UsageError(
+        "--localization recognises places by their images: a CARMEN log (laser only) cannot be "
+        "localized");
+  }
   if (arguments.sessions.empty()) throw UsageError("no SESSION_DIR");
   return arguments;
 }
@@ -189,6 +196,8 @@ struct FramePlacement {
   engram::NodeId node = engram::kInvalidNodeId;
   engram::Transform node_odometry = engram::Transform::Identity();
   engram::Transform odometry = engram::Transform::Identity();
+  /// The laser's mounting, when the frame has a scan.
+  std::optional<engram::Transform> T_robot_laser;
 };
 
 // The optimised global map: poses of the nodes joined to the newest one, every input frame
@@ -220,14 +229,31 @@ void exportMap(engram::Rtabmap& rtabmap, const std::vector<FramePlacement>& fram
          engram::graph::connectedComponent(graph, engram::graph::newestNode(graph)))
       joined.insert(id);
   }
-  engram::io::Trajectory trajectory;
+  engram::io::Trajectory trajectory, laser_trajectory;
+  std::size_t left_out = 0;
   for (const FramePlacement& frame : frames) {
-    if (!joined.count(frame.node)) continue;
-    trajectory.push_back({frame.stamp, optimized.poses.at(frame.node) *
-                                           frame.node_odometry.inverse() * frame.odometry});
+    if (!joined.count(frame.node)) {
+      ++left_out;
+      continue;
+    }
+    const engram::Transform pose =
+        optimized.poses.at(frame.node) * frame.node_odometry.inverse() * frame.odometry;
+    trajectory.push_back({frame.stamp, pose});
+    if (frame.T_robot_laser) laser_trajectory.push_back({frame.stamp, pose * *frame.T_robot_laser});
+  }
+  if (left_out > 0) {
+    std::fprintf(stderr,
+                 "engram-map: trajectory.txt leaves out %zu frames of sessions not joined to the "
+                 "newest one (they are in another map frame)\n",
+                 left_out);
   }
   engram::io::writeTumTrajectory(trajectory,
                                  (std::filesystem::path(folder) / "trajectory.txt").string());
+  if (!laser_trajectory.empty()) {
+    // The laser's poses: what the Freiburg benchmark's corrected logs give.
+    engram::io::writeTumTrajectory(
+        laser_trajectory, (std::filesystem::path(folder) / "laser_trajectory.txt").string());
+  }
   engram::report::ReportOptions options;
   options.optimizer = rtabmap.options().graph;
   engram::report::writeReport(rtabmap.storage(), folder, options);
@@ -282,6 +308,8 @@ int main(int argc, char** argv) {
             FramePlacement skipped = placements.back();
             skipped.stamp = frame.stamp;
             skipped.odometry = frame.odometry->T_odom_robot;
+            skipped.T_robot_laser.reset();
+            if (!frame.scan.empty()) skipped.T_robot_laser = frame.scan.T_robot_laser;
             placements.push_back(skipped);
           }
           continue;
@@ -291,8 +319,10 @@ int main(int argc, char** argv) {
         process_ms += result.times.total_ms;
         if (const engram::memory::Node* node = rtabmap.memory().node(result.node_id);
             node != nullptr && node->odometry_pose && frame.odometry) {
-          placements.push_back(
-              {frame.stamp, result.node_id, *node->odometry_pose, frame.odometry->T_odom_robot});
+          FramePlacement placement{frame.stamp, result.node_id, *node->odometry_pose,
+                                   frame.odometry->T_odom_robot, std::nullopt};
+          if (!frame.scan.empty()) placement.T_robot_laser = frame.scan.T_robot_laser;
+          placements.push_back(placement);
           placed = true;
         }
         loop_closures += result.loop_closure_id != engram::kInvalidNodeId;

@@ -1,5 +1,6 @@
 #include "sessions.hpp"
 
+#include <engram/core/errors.hpp>
 #include <engram/io/carmen.hpp>
 
 #include <Eigen/Geometry>
@@ -48,6 +49,11 @@ Session::Session(const std::string& path) : path_(path) {
     frame.odometry = engram::Odometry{};
     frame.odometry->T_odom_robot = laser.T_odom_robot;
     laser_frames_.push_back(std::move(frame));
+  }
+  if (laser_frames_.empty()) {
+    throw engram::DataError(path +
+                            ": no FLASER or ROBOTLASER1 line, violated: a CARMEN log "
+                            "to map has front laser scans");
   }
 }
 

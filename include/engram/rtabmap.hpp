@@ -41,7 +41,9 @@ struct ENGRAM_EXPORT LocalMapOptions {
   /// neighbourhood, started from their relative pose in the local map; an ICP that converges
   /// becomes a kProximityLoopClosure, checked by the local map's graph test like any other. This
   /// is what closes loops without images (laser-only mapping). Needs odometry and scans on both
-  /// nodes; default false (the paper's system detects loops by appearance only).
+  /// nodes; default false (the paper's system detects loops by appearance only; on the
+  /// simulated building, whose 5.6 m laser sees identical corridors, it added wrong loop
+  /// closures: docs/experiments.md).
   bool proximity_loop_closures = false;
   /// Candidates lie within this distance of the new node in the local map, metres (> 0;
   /// default 10, the notes' and RTAB-Map's RGBD/LocalRadius).
@@ -51,8 +53,10 @@ struct ENGRAM_EXPORT LocalMapOptions {
   /// RGBD/ProximityAngle of 45 degrees).
   double proximity_max_angle = 0.7853981633974483;
   /// Registrations tried per frame, nearest pass first (>= 1; default 1). A pass is a run of
-  /// consecutive nodes of one session within the radius; the current pass (the run that
-  /// reaches the new node) is left out: the odometry links it already.
+  /// consecutive nodes of the new node's session within the radius; the current pass (the
+  /// trajectory walked back from the new node for twice the radius) is left out: the odometry
+  /// links it already. Other sessions are left out too: their relative pose comes from the
+  /// loop closures that joined them, which a larger consensus may still undo.
   int proximity_max_candidates = 1;
   /// Refine the odometry of each neighbour link by the registration of the two nodes' scans
   /// (correlative search, then ICP: registration.correlative, registration.icp), started from
@@ -240,6 +244,7 @@ class ENGRAM_EXPORT Rtabmap {
   /// and `map_to_odometry`, which then places the frames in between by their odometry.
   /// `node_id` stays kInvalidNodeId. The recognised places are those of the part of the map
   /// joined to the newest node, among the nodes in WM (no retrieval from LTM in this mode).
+  /// Laser-only frames have no words: they are placed by the odometry's correction only.
   /// Off (the default) returns to mapping with the posterior the map had, as a new session
   /// (the odometry since the last mapped frame is not known). Throws LogicError after close().
   void setLocalization(bool enabled);

@@ -13,6 +13,13 @@
 
 namespace engram::registration {
 
+namespace {
+constexpr int kMaxCoarseFactor = 64;
+constexpr double kMaxCellsPerSide = 4096.0;
+constexpr double kMaxTranslationSteps = 200.0;
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
+
 std::optional<std::string> CorrelativeOptions::validate() const {
   if (!(resolution > 0.0) || !std::isfinite(resolution))
     return optionViolation("CorrelativeOptions::resolution", resolution, "> 0, finite");
@@ -22,8 +29,20 @@ std::optional<std::string> CorrelativeOptions::validate() const {
     return optionViolation("CorrelativeOptions::angular_window", angular_window, ">= 0, finite");
   if (!(max_range > 0.0) || !std::isfinite(max_range))
     return optionViolation("CorrelativeOptions::max_range", max_range, "> 0, finite");
-  if (coarse_factor < 1)
-    return optionViolation("CorrelativeOptions::coarse_factor", coarse_factor, ">= 1");
+  if (coarse_factor < 1 || coarse_factor > kMaxCoarseFactor) {
+    return optionViolation("CorrelativeOptions::coarse_factor", coarse_factor, ">= 1 and <= 64");
+  }
+  // Bounds on the work and the memory of one search, so that no setting can exhaust them.
+  if ((max_range + linear_window) / resolution > kMaxCellsPerSide / 2.0) {
+    return optionViolation("CorrelativeOptions::resolution", resolution,
+                           "(max_range + linear_window) / resolution <= 2048 (the grid's side)");
+  }
+  if (linear_window / resolution > kMaxTranslationSteps) {
+    return optionViolation("CorrelativeOptions::linear_window", linear_window,
+                           "linear_window / resolution <= 200 (translation steps per side)");
+  }
+  if (angular_window > kPi)
+    return optionViolation("CorrelativeOptions::angular_window", angular_window, "<= pi");
   return std::nullopt;
 }
 
@@ -156,7 +175,7 @@ std::optional<CorrelativeMatch> matchScansCorrelative(const std::vector<Eigen::V
   const int side = 2 * n + 1;  // translation steps per axis, u in [0, side) for -n .. n
   const int f = options.coarse_factor;
 
-  // Rotations in the order 0, -1, +1, -2, ...: on equal scores the one nearest the guess wins.
+  // Rotations in the order 0, -1, +1, -2, ... (the blocks are then visited by their bound).
   std::vector<double> yaws;
   for (int k = 0; k <= half_rotations; ++k) {
     const double offset = half_rotations > 0 ? k * options.angular_window / half_rotations : 0.0;

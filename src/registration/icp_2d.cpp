@@ -431,8 +431,7 @@ RegistrationResult finish(const Pose2d& pose, const Pose2d& guess, const IcpOpti
   // Gauss-Newton sigma^2 (J^T J)^-1 of N independent residuals claims sqrt(N) times too much
   // (on simulated corridors 1 mm against errors of 1-2 cm). The result is the information of
   // one residual, as the reference implementation's 1 / variance.
-  const Eigen::Matrix3d planar =
-      hessian / (count * std::max(variance, kResidualVarianceFloor));
+  const Eigen::Matrix3d planar = hessian / (count * std::max(variance, kResidualVarianceFloor));
   Matrix6d left = Matrix6d::Identity() * kPlanarInformation;
   const std::array<int, 3> index = {0, 1, 5};  // x, y, yaw in (x, y, z, rx, ry, rz)
   for (int r = 0; r < 3; ++r) {

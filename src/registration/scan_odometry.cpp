@@ -42,9 +42,12 @@ std::optional<FusedMotion> fuseMotion(const Transform& motion, const Matrix6d& c
   ENGRAM_CHECK(registration.accepted(), "fuseMotion: the registration was rejected");
   const Eigen::Matrix3d odometry_covariance = planarBlock(covariance);
   const Eigen::Matrix3d scan_information = planarBlock(registration.information);
+  ENGRAM_CHECK(odometry_covariance.allFinite() && scan_information.allFinite() &&
+                   odometry_covariance.llt().info() == Eigen::Success &&
+                   scan_information.llt().info() == Eigen::Success,
+               "fuseMotion: the odometry covariance and the registration information (x, y, "
+               "yaw) must be positive definite");
   const Eigen::Matrix3d scan_covariance = scan_information.inverse();
-  ENGRAM_CHECK(odometry_covariance.allFinite() && scan_covariance.allFinite(),
-               "fuseMotion: a covariance is not invertible");
   FusedMotion fused;
   const Eigen::Vector3d difference = planarDifference(motion, registration.transform);
   fused.distance2 =
@@ -94,6 +97,7 @@ std::optional<std::string> ScanOdometryOptions::validate() const {
 struct ScanOdometry::Impl {
   ScanOdometryOptions options;
   std::optional<LaserScan> keyframe_scan;
+  bool keyframe_usable = false;                      // enough returns to register anything against
   Transform keyframe_pose = Transform::Identity();   // T_odom_keyframe
   Transform keyframe_wheel = Transform::Identity();  // the wheel odometry there
 };
@@ -134,6 +138,7 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   Impl& odometry = *impl_;
   ScanOdometryPose result;
   if (!odometry.keyframe_scan) {
+    odometry.keyframe_usable = scan.toPoints().size() >= 3;
     odometry.keyframe_scan = scan;
     odometry.keyframe_pose = wheel;
     odometry.keyframe_wheel = wheel;
@@ -169,14 +174,14 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   const bool moved = distance >= odometry.options.keyframe_translation ||
                      turn >= odometry.options.keyframe_rotation;
   // A scan that did not register (too few returns, a crowd around the robot) would be a poor
-  // reference for the next ones: it replaces the keyframe only once the robot is beyond the
-  // search's window from it, where no scan could be registered against the old one anyway.
-  const bool out_of_reach =
-      std::abs(motion.translation().x()) > odometry.options.search.linear_window ||
-      std::abs(motion.translation().y()) > odometry.options.search.linear_window ||
-      turn > odometry.options.search.angular_window;
-  result.keyframe = moved && (result.registered || out_of_reach);
+  // reference for the next ones: it replaces the keyframe only once the robot is farther from
+  // the keyframe than the search window's size (the scans then overlap less and less), or
+  // when the keyframe itself has too few returns to register anything against.
+  const bool far = distance > odometry.options.search.linear_window ||
+                   turn > odometry.options.search.angular_window;
+  result.keyframe = !odometry.keyframe_usable || (moved && (result.registered || far));
   if (result.keyframe) {
+    odometry.keyframe_usable = scan.toPoints().size() >= 3;
     odometry.keyframe_scan = scan;
     odometry.keyframe_pose = result.pose;
     odometry.keyframe_wheel = wheel;

@@ -9,6 +9,30 @@
 #include "engram/core/check.hpp"
 
 namespace engram {
+namespace {
+
+// The current pass: the nodes of the session reached by walking back from `node` along the
+// trajectory (decreasing ids; a node in LTM is stepped over, the straight line across it
+// counted) for up to twice the radius. A loop shorter than that is not worth closing; a
+// longer one comes back to nodes past it.
+std::set<NodeId> currentPass(const std::map<NodeId, PlacedNode>& nodes, NodeId node,
+                             double path_length) {
+  std::set<NodeId> pass{node};
+  const MapId session = nodes.at(node).map_id;
+  double travelled = 0.0;
+  auto it = nodes.find(node);
+  while (it != nodes.begin()) {
+    const auto previous = std::prev(it);
+    if (previous->second.map_id != session) break;
+    travelled += (it->second.pose.translation() - previous->second.pose.translation()).norm();
+    if (travelled > path_length) break;
+    pass.insert(previous->first);
+    it = previous;
+  }
+  return pass;
+}
+
+}  // namespace
 
 std::vector<NodeId> proximityCandidates(const std::map<NodeId, PlacedNode>& nodes, NodeId node,
                                         const std::set<NodeId>& excluded,
@@ -16,9 +40,12 @@ std::vector<NodeId> proximityCandidates(const std::map<NodeId, PlacedNode>& node
   const auto found = nodes.find(node);
   ENGRAM_CHECK(found != nodes.end(), "proximity: node ", node, " is not in the local map");
   const Transform& pose = found->second.pose;
+  const MapId session = found->second.map_id;
+  const std::set<NodeId> current = currentPass(nodes, node, 2.0 * options.proximity_radius);
   // The neighbourhood in id order (std::map), so that a pass is a run of consecutive ids.
   std::vector<std::pair<NodeId, double>> near;
   for (const auto& [id, placed] : nodes) {
+    if (placed.map_id != session || current.count(id)) continue;
     const double distance = (placed.pose.translation() - pose.translation()).norm();
     if (distance <= options.proximity_radius) near.emplace_back(id, distance);
   }
@@ -26,16 +53,13 @@ std::vector<NodeId> proximityCandidates(const std::map<NodeId, PlacedNode>& node
   std::size_t begin = 0;
   while (begin < near.size()) {
     std::size_t end = begin + 1;
-    while (end < near.size() && near[end].first == near[end - 1].first + 1 &&
-           nodes.at(near[end].first).map_id == nodes.at(near[begin].first).map_id)
-      ++end;
-    const bool current = near[begin].first <= node && node <= near[end - 1].first;
+    while (end < near.size() && near[end].first == near[end - 1].first + 1) ++end;
     std::optional<std::pair<double, NodeId>> nearest;
-    for (std::size_t k = begin; !current && k < end; ++k) {
+    for (std::size_t k = begin; k < end; ++k) {
       const auto [id, distance] = near[k];
       if (excluded.count(id)) continue;
       const double angle =
-          Eigen::AngleAxisd((pose.linear().transpose() * nodes.at(id).pose.linear())).angle();
+          Eigen::AngleAxisd(pose.linear().transpose() * nodes.at(id).pose.linear()).angle();
       if (angle > options.proximity_max_angle) continue;
       if (!nearest || distance < nearest->first) nearest = std::make_pair(distance, id);
     }

@@ -18,12 +18,16 @@ struct PlacedNode {
   MapId map_id = 0;
 };
 
-/// The proximity candidates of `node` (a key of `nodes`): the nodes within
-/// `options.proximity_radius` of it are cut into passes, runs of consecutive ids of one
-/// session (ids grow along a session's trajectory); the pass that reaches `node` is the
-/// current one and left out, as are the nodes of `excluded` (already linked to it). Each other
-/// pass gives its nearest node whose heading is within `options.proximity_max_angle` of the
-/// node's; the nearest `options.proximity_max_candidates` of those are returned, nearest first.
+/// The proximity candidates of `node` (a key of `nodes`, the placed nodes of its local map):
+/// the nodes of its own session within `options.proximity_radius` of it, other than the
+/// current pass (the trajectory walked back from `node` for twice the radius: a loop shorter
+/// than that is not worth closing) and the nodes of `excluded` (already linked to it), are cut
+/// into passes, runs of consecutive ids (ids grow along a session's trajectory). Each pass
+/// gives its nearest node whose heading is within `options.proximity_max_angle` of the node's;
+/// the nearest `options.proximity_max_candidates` of those are returned, nearest first. Other
+/// sessions are left out: their relative pose comes from the loop closures that joined them,
+/// which a larger consensus may still undo (LocalMapOptions::join_min_loop_closures), and a
+/// proximity link would cement it.
 std::vector<NodeId> proximityCandidates(const std::map<NodeId, PlacedNode>& nodes, NodeId node,
                                         const std::set<NodeId>& excluded,
                                         const LocalMapOptions& options);

@@ -410,6 +410,8 @@ void Rtabmap::Impl::refineOdometry(const SensorData& data, const memory::UpdateR
     const memory::Node& node = *memory.node(update.node_id);
     for (const auto& [previous, link] : node.links) {  // link: node -> previous
       if (link.kind != LinkKind::kNeighbor || previous > update.node_id) continue;
+      // Without the previous node's odometry the link is a placeholder, not a motion.
+      if (!memory.node(previous)->odometry_pose) break;
       const LaserScan& previous_scan = scanOf(previous);
       if (previous_scan.empty()) break;
       const registration::RegistrationResult icp = registration::registerScansSearched(

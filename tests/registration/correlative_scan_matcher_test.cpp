@@ -150,6 +150,12 @@ TEST(CorrelativeOptions, ValidateNamesTheViolatedField) {
        [](CorrelativeOptions& o, double v) { o.coarse_factor = static_cast<int>(v); }, 0.0},
       {"coarse_factor",
        [](CorrelativeOptions& o, double v) { o.coarse_factor = static_cast<int>(v); }, -3.0},
+      // Upper bounds: no setting may make one search exhaust the memory or the time.
+      {"coarse_factor",
+       [](CorrelativeOptions& o, double v) { o.coarse_factor = static_cast<int>(v); }, 65.0},
+      {"resolution", [](CorrelativeOptions& o, double v) { o.resolution = v; }, 1e-4},
+      {"linear_window", [](CorrelativeOptions& o, double v) { o.linear_window = v; }, 10.1},
+      {"angular_window", [](CorrelativeOptions& o, double v) { o.angular_window = v; }, 3.2},
   };
   for (const Case& c : cases) {
     CorrelativeOptions options;

@@ -352,6 +352,36 @@ TEST(ScanOdometry, CovarianceIsTheRegistrationsFusedWithTheWheelsWhenRegistered)
   EXPECT_NEAR(std::sqrt(wheel_covariance(0, 0)), 0.1 * 0.2223 + 0.2 * 0.08, 1e-3);
 }
 
+TEST(FuseMotion, ANonPositiveDefiniteCovarianceOrARejectedRegistrationIsRefused) {
+  const Transform motion = makePlanarTransform(0.3, 0.1, 0.2);
+  RegistrationResult registration;
+  registration.status = RegistrationStatus::kAccepted;
+  registration.transform = motion;
+  registration.information = Matrix6d::Identity() * 1e4;
+  Matrix6d singular = Matrix6d::Identity() * 1e-4;
+  singular(5, 5) = 0.0;  // no yaw variance: the information would be infinite
+  EXPECT_THROW(fuseMotion(motion, singular, registration, 16.27), LogicError);
+  RegistrationResult rejected = registration;
+  rejected.status = RegistrationStatus::kTooFewInliers;
+  EXPECT_THROW(fuseMotion(motion, Matrix6d::Identity() * 1e-4, rejected, 16.27), LogicError);
+}
+
+// A first scan without returns cannot be registered against: the next scan replaces it.
+TEST(ScanOdometry, AKeyframeWithoutReturnsIsReplacedByTheNextScan) {
+  const Transform start = makePlanarTransform(1.5, 1.5, 0.1);
+  LaserScan empty_view;
+  empty_view.points = {Eigen::Vector2f(1.0F, 0.0F)};
+  ScanOdometry odometry;
+  EXPECT_TRUE(odometry.track(empty_view, start).keyframe);
+  const Transform next = start * makePlanarTransform(0.05, 0.0, 0.0);
+  const ScanOdometryPose second = odometry.track(laserScan(next, 2), next);
+  EXPECT_FALSE(second.registered);
+  EXPECT_TRUE(second.keyframe) << "the keyframe had one return";
+  const Transform third = start * makePlanarTransform(0.15, 0.0, 0.0);
+  const ScanOdometryPose registered = odometry.track(laserScan(third, 3), third);
+  EXPECT_TRUE(registered.registered) << registered.message;
+}
+
 TEST(FuseMotion, IsTheInformationWeightedMeanWithinTheGate) {
   // The odometry and the registration measure the motion with the same 1 cm / 0.01 rad
   // uncertainty and differ by 1 cm on x: the product lies halfway, with half the variance.

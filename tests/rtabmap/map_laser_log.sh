@@ -9,11 +9,13 @@ map=$1 eval=$2 raw=$3 corrected=$4 out=$5
 rm -rf "$out" && mkdir -p "$out"
 "$map" -q --db "$out/map.db" --export "$out/export" "$raw" > "$out/map.txt"
 cat "$out/map.txt"
-for file in trajectory.txt poses.txt graph.g2o occupancy.png occupancy.pgm summary.json; do
+for file in trajectory.txt laser_trajectory.txt poses.txt graph.g2o occupancy.png occupancy.pgm \
+    summary.json; do
   test -s "$out/export/$file" || { echo "missing $out/export/$file"; exit 1; }
 done
-grep -q "proximity loop closures" "$out/map.txt"
-"$eval" relations "$corrected" "$out/export/trajectory.txt" --scans "$raw" --json > "$out/engram.json"
+# At least one proximity loop closure: ", N proximity loop closures" with N >= 1.
+grep -Eq ", [1-9][0-9]* proximity loop closures" "$out/map.txt"
+"$eval" relations "$corrected" "$out/export/laser_trajectory.txt" --scans "$raw" --json > "$out/engram.json"
 "$eval" relations "$corrected" "$raw" --scans "$raw" --json > "$out/odometry.json"
 # The mean of one statistic of the JSON: mean_of FILE KEY.
 mean_of() {

@@ -68,19 +68,39 @@ TEST(ProximityCandidates, TheAngleLimitAndTheRadiusApply) {
   EXPECT_EQ(near.front(), 10);
 }
 
-TEST(ProximityCandidates, ExcludedNodesAndOtherSessionsSplitPasses) {
+TEST(ProximityCandidates, ExcludedNodesAndOtherSessionsAreLeftOut) {
   LocalMapOptions options;
   // Node 10 already linked: the next nearest of the first pass, node 9 or 11 at 1.02 m.
   const std::vector<NodeId> without_10 = proximityCandidates(threePasses(), 70, {10}, options);
   ASSERT_EQ(without_10.size(), 1U);
   EXPECT_TRUE(without_10.front() == 9 || without_10.front() == 11) << without_10.front();
-  // Consecutive ids of another session are another pass: nodes 61-65 in session 2.
+  // The first two passes in another session: no candidate, however near.
   std::map<NodeId, PlacedNode> nodes = threePasses();
-  for (NodeId id = 61; id <= 65; ++id) nodes[id].map_id = 2;
-  for (NodeId id = 1; id <= 40; ++id) nodes.erase(id);
-  const std::vector<NodeId> split = proximityCandidates(nodes, 70, {}, options);
-  ASSERT_EQ(split.size(), 1U);
-  EXPECT_EQ(split.front(), 65);
+  for (NodeId id = 1; id <= 60; ++id) nodes[id].map_id = 2;
+  EXPECT_TRUE(proximityCandidates(nodes, 70, {}, options).empty());
+}
+
+// A robot circling a room smaller than the radius: past twice the radius of trajectory its
+// own earlier lap is another pass, even with consecutive ids; a node in LTM (an id missing)
+// does not cut the current pass.
+TEST(ProximityCandidates, ALongLoopWithinTheRadiusIsClosedAndALtmGapIsStepped) {
+  LocalMapOptions options;
+  std::map<NodeId, PlacedNode> circle;
+  const double radius = 2.0;  // a 12.6 m lap, 0.5 m per node: 25 nodes a lap
+  for (NodeId id = 1; id <= 60; ++id) {
+    const double angle = (id - 1) * 0.5 / radius;
+    circle[id] = {planar(radius * std::cos(angle), radius * std::sin(angle), angle + M_PI / 2), 1};
+  }
+  const std::vector<NodeId> candidates = proximityCandidates(circle, 60, {}, options);
+  ASSERT_EQ(candidates.size(), 1U);
+  // 20 m of trajectory back from node 60 is node 20; node 60 is at 29.5 m, the same place as
+  // node 60 - 25.13 / 0.5 = node 9.7 on the first lap.
+  EXPECT_LE(candidates.front(), 19);
+  const Transform relative = circle.at(60).pose.inverse() * circle.at(candidates.front()).pose;
+  EXPECT_LT(relative.translation().norm(), 0.3);
+  // Nodes 50-55 in LTM: the current pass still reaches back across them (no candidate there).
+  for (NodeId id = 50; id <= 55; ++id) circle.erase(id);
+  for (const NodeId id : proximityCandidates(circle, 60, {}, options)) EXPECT_LT(id, 40);
 }
 
 TEST(ProximityCandidates, AtMostMaxCandidatesNearestFirst) {

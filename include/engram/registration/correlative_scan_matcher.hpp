@@ -22,14 +22,15 @@
 namespace engram::registration {
 
 struct ENGRAM_EXPORT CorrelativeOptions {
-  /// Cell size of the search grid and translation step, metres (> 0; default 0.05,
-  /// Cartographer's 2D grid resolution). ICP then refines below it.
+  /// Cell size of the search grid and translation step, metres (> 0, and (max_range +
+  /// linear_window) / resolution <= 2048, which bounds the grid; default 0.05, Cartographer's
+  /// 2D grid resolution). ICP then refines below it.
   double resolution = 0.05;
-  /// Translations searched: within +- this of the guess on x and y, metres (>= 0; default
-  /// 0.5: an odometry increment of 0.5 m errs by centimetres, and the drift a proximity loop
-  /// closure corrects is of the order of decimetres).
+  /// Translations searched: within +- this of the guess on x and y, metres (>= 0, at most 200
+  /// resolutions; default 0.5: an odometry increment of 0.5 m errs by centimetres, and the drift a
+  /// proximity loop closure corrects is of the order of decimetres).
   double linear_window = 0.5;
-  /// Rotations searched: within +- this of the guess, radians (>= 0; default 0.35 = 20
+  /// Rotations searched: within +- this of the guess, radians ([0, pi]; default 0.35 = 20
   /// degrees, Cartographer's real-time correlative matcher's angular_search_window). The step
   /// moves the farthest point by one cell: acos(1 - r^2 / (2 d^2)) (Olson 2009).
   double angular_window = 0.35;
@@ -39,7 +40,7 @@ struct ENGRAM_EXPORT CorrelativeOptions {
   double max_range = 30.0;
   /// Low-resolution cells cover this many cells per side: the branch-and-bound of Olson's
   /// multi-resolution search, exact since a low-resolution cell holds the maximum of the
-  /// cells it covers (>= 1; default 8).
+  /// cells it covers ([1, 64]; default 8).
   int coarse_factor = 8;
 
   /// std::nullopt when usable, else "CorrelativeOptions::field = value, violated: constraint".
@@ -59,7 +60,7 @@ struct CorrelativeMatch {
 /// Searches T_from_to (from_points ~= T_from_to * to_points) over the window around `guess`:
 /// every rotation step, every translation step, scored by the correlation of the `to` points
 /// with a grid that holds, for each cell, the kernel value of its distance to the nearest
-/// `from` point. The pose of highest score is returned (the first found on ties). std::nullopt
+/// `from` point. A pose of highest score is returned (any of them on ties). std::nullopt
 /// when a scan has fewer than 3 usable points. Both point sets are 2D in their own frame; the
 /// guess is projected onto the plane. Throws InvalidOptionsError for invalid options.
 /// Complexity: O(|from| + cells) for the grid, then O(rotations * (blocks + 64 * visited) *

@@ -53,15 +53,16 @@ struct ENGRAM_EXPORT ScanOdometryPose {
   Transform pose = Transform::Identity();
   /// Covariance of the motion from the previous keyframe to this scan (x, y, z, rx, ry, rz):
   /// of the registration fused with the wheel odometry (fuseMotion), or the wheel odometry's
-  /// error model when the scan was placed by the wheel odometry. It is the covariance of SensorData's Odometry
-  /// when the keyframes are the frames given to Rtabmap::process.
+  /// error model when the scan was placed by the wheel odometry. It is the covariance of
+  /// SensorData's Odometry when the keyframes are the frames given to Rtabmap::process.
   Matrix6d covariance = Matrix6d::Identity();
   bool registered = false;  ///< The registration was accepted.
   /// The scan is the new keyframe: the first scan, then a registered scan that moved
   /// keyframe_translation or keyframe_rotation from the current one, or an unregistered one
-  /// beyond the search's window from it (no later scan could be registered against it).
+  /// farther from it than the search window's size (linear_window, angular_window), or any
+  /// scan when the current keyframe has fewer than 3 returns.
   bool keyframe = false;
-  std::string message;      ///< Why the registration was rejected.
+  std::string message;  ///< Why the registration was rejected.
 };
 
 /// A motion measured by the odometry and by a registration, combined.
@@ -76,8 +77,10 @@ struct ENGRAM_EXPORT FusedMotion {
 /// (their difference in x, y, yaw has a squared Mahalanobis distance, with the sum of both
 /// covariances, above `gate`), else their product: the information-weighted mean in the plane
 /// around the odometry's motion, so that a direction the scans constrain weakly (along a
-/// corridor) keeps the odometry's estimate; z, roll and pitch keep the registration's.
-/// Preconditions (checked): the registration is accepted, both matrices are invertible.
+/// corridor) keeps the odometry's estimate. The fused motion's z, roll and pitch are the
+/// odometry's, their covariance the registration's (the plane constraint). Preconditions
+/// (checked): the registration is accepted; the planar blocks (x, y, yaw) of `covariance` and
+/// of the registration's information are positive definite.
 ENGRAM_EXPORT std::optional<FusedMotion> fuseMotion(const Transform& motion,
                                                     const Matrix6d& covariance,
                                                     const RegistrationResult& registration,
