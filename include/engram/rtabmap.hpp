@@ -272,6 +272,12 @@ class ENGRAM_EXPORT Rtabmap {
   /// appearance-only mode the links carry no metric transform. Like every other call, not to
   /// be run concurrently with another call on the same Rtabmap.
   graph::OptimizationResult optimizeGlobalMap(PoseGraph* graph = nullptr);
+  /// The local map as it is now: the nodes in RAM joined to the newest node, at their
+  /// optimised poses (T_map_node of the current session's map frame), and every link between
+  /// them (neighbours, loop closures; merge traces left out), each once, from the smaller id.
+  /// Empty in appearance-only mode (no poses) or before the first frame. Write it with
+  /// io::writePoseGraph; the whole stored map is optimizeGlobalMap(&graph).
+  PoseGraph localMap() const;
   /// Replaces the pose-graph optimizer (e.g. a wrapper of another solver). Precondition
   /// (checked): `optimizer` is not null.
   void setOptimizer(std::unique_ptr<graph::Optimizer> optimizer);

@@ -785,6 +785,26 @@ graph::OptimizationResult Rtabmap::optimizeGlobalMap(PoseGraph* graph) {
   return result;
 }
 
+PoseGraph Rtabmap::localMap() const {
+  const Impl& system = *impl_;
+  PoseGraph graph;
+  graph.dimension = system.options.registration.planar ? GraphDimension::k2D : GraphDimension::k3D;
+  const NodeId newest = system.memory.lastNodeId();
+  if (newest == kInvalidNodeId || system.memory.node(newest) == nullptr) return graph;
+  const std::set<NodeId> nodes = system.localMapNodes(newest);
+  for (const NodeId id : nodes) {
+    const auto pose = system.local_map.poses().find(id);
+    if (pose != system.local_map.poses().end()) graph.poses.emplace(id, pose->second);
+  }
+  for (const auto& [id, pose] : graph.poses) {
+    for (const auto& [other, link] : system.memory.node(id)->links) {
+      if (link.kind != LinkKind::kMerged && other > id && graph.poses.count(other))
+        graph.links.push_back(link);
+    }
+  }
+  return graph;
+}
+
 void Rtabmap::setOptimizer(std::unique_ptr<graph::Optimizer> optimizer) {
   ENGRAM_CHECK(optimizer != nullptr, "Rtabmap::setOptimizer: the optimizer is null");
   impl_->optimizer = std::move(optimizer);

@@ -149,6 +149,13 @@ TEST(LaserOnly, ProximityLoopClosuresCloseTheLoopsOfTheWheelOdometry) {
       if (k == 0) first = *result.pose;
       last = *result.pose;
     }
+    // The local map through the API: every node, each neighbour and loop closure once, the
+    // poses the frames were given.
+    const PoseGraph graph = rtabmap.localMap();
+    EXPECT_EQ(graph.dimension, GraphDimension::k2D);
+    ASSERT_EQ(graph.poses.size(), run.truth.size());
+    EXPECT_EQ(graph.links.size(), run.truth.size() - 1 + proximity.size());
+    EXPECT_TRUE(graph.poses.rbegin()->second.isApprox(last, 1e-9));
   }
   EXPECT_GT(refined, run.truth.size() * 9 / 10) << "most neighbour links are scan registrations";
   ASSERT_GE(proximity.size(), 5U) << "the second lap revisits the whole ring";
