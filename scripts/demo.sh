@@ -7,7 +7,10 @@
 #      machine reaches (ENGRAM_DEMO_SCALED_T_MS, default auto: the 90th percentile of the
 #      frame times without T) so that the memory management is at work on a map this small;
 # prints the table, writes engram-report's figures for every database and summary.json, whose
-# path it prints last. About 5 minutes on 2 cores.
+# path it prints last. The robot is wheeled with a laser: loop closures are 3 DoF (--planar)
+# and each neighbour link's wheel odometry is refined by the registration of the two scans
+# (--icp-odometry-refinement, the reference's RGBD/NeighborLinkRefining). About 5 minutes on
+# 2 cores.
 #
 #   ./scripts/demo.sh [OUT_DIR]       (default: build/demo)
 #   ./scripts/demo.sh --lcd [ARGS]    the loop-closure detection demo on the real corridor
@@ -40,7 +43,7 @@ if [ ! -f "$out/world/session_5/rgb.txt" ]; then
   rm -rf "$out/world"
   "$bin/engram-sim" --sessions 5 --seed 1 --out "$out/world" >/dev/null
 fi
-"$bin/engram-experiments" --out "$out/experiments" --planar true \
+"$bin/engram-experiments" --out "$out/experiments" --planar true --icp-odometry-refinement true \
   --time-limit-ms 700 --scaled-time-limit-ms "${ENGRAM_DEMO_SCALED_T_MS:-auto}" \
   "$out"/world/session_{1,2,3,4,5}
 echo "demo.sh: done in $(($(date +%s) - start)) s"
