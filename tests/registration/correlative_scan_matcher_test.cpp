@@ -13,6 +13,7 @@
 
 #include "engram/core/errors.hpp"
 #include "engram/io/carmen.hpp"
+#include "synthetic_room.hpp"
 #include "test_data.hpp"
 
 namespace engram::registration {
@@ -20,70 +21,12 @@ namespace {
 
 constexpr double kDegree = M_PI / 180.0;
 
-struct Segment {
-  Eigen::Vector2d a, b;
-};
-
-// An L-shaped room (8 m x 3 m and 3 m x 7 m arms, one slanted corner) with two boxes and a
-// free-standing slanted wall: no symmetry, so x, y and yaw are fixed by the walls.
-std::vector<Segment> room() {
-  const std::vector<Eigen::Vector2d> corners = {{0.0, 0.0}, {8.0, 0.0}, {8.6, 1.4}, {8.0, 3.0},
-                                                {3.0, 3.0}, {3.0, 7.0}, {0.0, 7.0}};
-  std::vector<Segment> walls;
-  for (std::size_t i = 0; i < corners.size(); ++i)
-    walls.push_back({corners[i], corners[(i + 1) % corners.size()]});
-  const auto box = [&walls](double x0, double y0, double x1, double y1) {
-    walls.push_back({{x0, y0}, {x1, y0}});
-    walls.push_back({{x1, y0}, {x1, y1}});
-    walls.push_back({{x1, y1}, {x0, y1}});
-    walls.push_back({{x0, y1}, {x0, y0}});
-  };
-  box(0.5, 4.0, 0.9, 4.4);
-  box(5.0, 0.4, 5.5, 0.8);
-  walls.push_back({{2.2, 5.5}, {2.7, 6.3}});
-  return walls;
-}
-
-// Range along the ray from `origin` with direction `direction` to the nearest wall, or +inf.
-double castRay(const std::vector<Segment>& walls, const Eigen::Vector2d& origin,
-               const Eigen::Vector2d& direction) {
-  double best = std::numeric_limits<double>::infinity();
-  for (const Segment& wall : walls) {
-    const Eigen::Vector2d edge = wall.b - wall.a;
-    const double denominator = direction.x() * edge.y() - direction.y() * edge.x();
-    if (std::abs(denominator) < 1e-12) continue;
-    const Eigen::Vector2d offset = wall.a - origin;
-    const double range = (offset.x() * edge.y() - offset.y() * edge.x()) / denominator;
-    const double along = (offset.x() * direction.y() - offset.y() * direction.x()) / denominator;
-    if (range > 1e-9 && along >= 0.0 && along <= 1.0) best = std::min(best, range);
-  }
-  return best;
-}
-
-constexpr int kBeams = 360;
+using testing::lShapedRoomScan;
 
 // The ranges a 360-beam laser at T_world_robot * T_robot_laser reads, with Gaussian noise.
 LaserScan laserScan(const Transform& T_world_robot, double noise = 0.0, std::uint32_t seed = 1,
                     const Transform& T_robot_laser = Transform::Identity()) {
-  LaserScan scan;
-  scan.angle_min = static_cast<float>(-M_PI);
-  scan.angle_increment = static_cast<float>(2.0 * M_PI / kBeams);
-  scan.range_min = 0.05F;
-  scan.range_max = 30.0F;
-  scan.T_robot_laser = T_robot_laser;
-  const std::vector<Segment> walls = room();
-  std::mt19937 random(seed);
-  std::normal_distribution<double> jitter(0.0, 1.0);
-  const Eigen::Vector3d pose = toPlanarVector(T_world_robot * T_robot_laser);
-  for (int i = 0; i < kBeams; ++i) {
-    const double angle = scan.angle_min + i * static_cast<double>(scan.angle_increment);
-    const double range =
-        castRay(walls, pose.head<2>(),
-                Eigen::Vector2d(std::cos(pose.z() + angle), std::sin(pose.z() + angle)));
-    scan.ranges.push_back(std::isfinite(range) ? static_cast<float>(range + noise * jitter(random))
-                                               : 0.0F);
-  }
-  return scan;
+  return lShapedRoomScan(T_world_robot, T_robot_laser, noise, seed);
 }
 
 // The same scan as points in the laser frame.
@@ -351,7 +294,7 @@ TEST(RegisterScansSearched, RecoversAnOffsetBeyondTheCorrectionLimitsOfIcp) {
   EXPECT_LT(translationError(searched.transform, kOffset), 0.01);
   EXPECT_LT(rotationError(searched.transform, kOffset), 0.2 * kDegree);
   EXPECT_TRUE(searched.message.empty());
-  EXPECT_GT(searched.inliers, kBeams / 2);
+  EXPECT_GT(searched.inliers, 360 / 2);  // half the beams
 
   // ICP alone from the same guess: the 36 cm / 12 degree correction exceeds its limits.
   const RegistrationResult icp = registerScans2d(from, to, Transform::Identity(), IcpOptions());

@@ -11,13 +11,13 @@
 #include <Eigen/Eigenvalues>
 
 #include "engram/core/errors.hpp"
+#include "synthetic_room.hpp"
 
 namespace engram::registration {
 namespace {
 
-struct Segment {
-  Eigen::Vector2d a, b;
-};
+using testing::castRay;
+using testing::Segment;
 
 // A 8 m x 6 m room with a box, a pillar and a slanted wall: enough structure to fix x, y, yaw.
 std::vector<Segment> room() {
@@ -30,22 +30,6 @@ std::vector<Segment> room() {
   for (const Segment& s : box(-2.2, -1.5, -2.0, -1.3)) walls.push_back(s);
   walls.push_back({{-3.0, 1.5}, {-1.5, 2.8}});
   return walls;
-}
-
-// Range along the ray from `origin` with direction `direction` to the nearest wall, or +inf.
-double castRay(const std::vector<Segment>& walls, const Eigen::Vector2d& origin,
-               const Eigen::Vector2d& direction) {
-  double best = std::numeric_limits<double>::infinity();
-  for (const Segment& wall : walls) {
-    const Eigen::Vector2d edge = wall.b - wall.a;
-    const double denominator = direction.x() * edge.y() - direction.y() * edge.x();
-    if (std::abs(denominator) < 1e-12) continue;
-    const Eigen::Vector2d offset = wall.a - origin;
-    const double range = (offset.x() * edge.y() - offset.y() * edge.x()) / denominator;
-    const double along = (offset.x() * direction.y() - offset.y() * direction.x()) / denominator;
-    if (range > 1e-9 && along >= 0.0 && along <= 1.0) best = std::min(best, range);
-  }
-  return best;
 }
 
 struct ScanOptions {
