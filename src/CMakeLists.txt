@@ -84,6 +84,7 @@ target_sources(engram PRIVATE
   rtabmap/session_join.cpp
   rtabmap/localization.cpp
   rtabmap/proximity.cpp
+  rtabmap/scan_matching.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"

@@ -1,6 +1,5 @@
 #include "engram/rtabmap.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -13,25 +12,11 @@
 #include "engram/graph/components.hpp"
 #include "engram/graph/stored_graph.hpp"
 #include "engram/loop/likelihood.hpp"
-#include "engram/registration/correlative_scan_matcher.hpp"
-#include "engram/registration/scan_odometry.hpp"
-#include "local_map.hpp"
 #include "localization.hpp"
-#include "proximity.hpp"
+#include "rtabmap_impl.hpp"
 
 namespace engram {
 namespace {
-class Stopwatch {
- public:
-  double elapsedMs() const {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_)
-        .count();
-  }
-
- private:
-  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-};
-
 // The pixels and 3D points of a signature, for registration (the caller sets its camera).
 registration::VisualFrame visualFrameOf(const std::vector<cv::KeyPoint>& keypoints,
                                         const std::vector<Eigen::Vector3f>& points) {
@@ -84,73 +69,15 @@ std::optional<std::string> LocalMapOptions::validate() const {
   return std::nullopt;
 }
 
-struct Rtabmap::Impl {
-  Impl(const RtabmapOptions& opts, std::unique_ptr<storage::Storage> ltm)
-      : options(opts),
-        storage(requireWritable(std::move(ltm))),
-        extractor(opts.features),
-        memory(opts.memory, opts.dictionary, opts.features.max_features, storage.get()),
-        filter(opts.bayes),
-        optimizer(std::make_unique<graph::PoseGraphOptimizer>(opts.graph)) {
-    if (memory.resumed()) resumeFilter();
-  }
-
-  void resumeFilter();
-
-  // The stages of process(), in order (docs/architecture.md).
-  features::ImageFeatures extractFeatures(const SensorData& data, ProcessResult& result) const;
-  memory::UpdateResult updateMemory(const SensorData& data, const features::ImageFeatures& features,
-                                    ProcessResult& result);
-  std::map<NodeId, double> computeLikelihood(NodeId query, ProcessResult& result) const;
-  bool updatePosterior(const std::map<NodeId, double>& likelihood, ProcessResult& result);
-  NodeId selectLoopHypothesis(NodeId query, bool detected, ProcessResult& result);
-  std::optional<Link> verifyLoopClosure(const SensorData& data, const memory::UpdateResult& update,
-                                        NodeId candidate, ProcessResult& result);
-  void refineOdometry(const SensorData& data, const memory::UpdateResult& update,
-                      ProcessResult& result);
-  void optimizeLocalMap(const memory::UpdateResult& update, const std::optional<Link>& loop,
-                        NodeId candidate, const SensorData& data, ProcessResult& result);
-  void detectProximityLoopClosures(const SensorData& data, const memory::UpdateResult& update,
-                                   ProcessResult& result);
-  const LaserScan& scanOf(NodeId id);
-  bool scanMatching() const;
-  std::set<NodeId> localMapNodes(NodeId node) const;
-  registration::NodeGeometry geometryOf(NodeId id, const SensorData& data,
-                                        const memory::UpdateResult& update) const;
-  void retrieveFromLongTermMemory(ProcessResult& result);
-  void transferToLongTermMemory(double frame_time_ms, ProcessResult& result);
-  void saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result);
-  std::size_t localMapSize(NodeId node) const;
-  LocalMapUpdate placeInLocalMap(NodeId node, const std::optional<Link>& loop,
-                                 std::vector<Link>& retracted);
-  registration::NodeGeometry storedGeometryOf(NodeId id) const;
-  ProcessResult localize(const SensorData& data);
-  std::map<NodeId, double> likelihoodOverWorkingMemory(
-      const std::map<dictionary::WordId, int>& words, bool bad, std::size_t total_nodes) const;
-  void finishFrame(double frame_time_ms, ProcessResult& result);
-
-  RtabmapOptions options;
-  std::unique_ptr<storage::Storage> storage;  // declared before memory: outlives it
-  features::FeatureExtractor extractor;
-  memory::Memory memory;
-  loop::BayesFilter filter;
-  std::unique_ptr<graph::Optimizer> optimizer;
-  LocalMap local_map;
-  std::size_t frames_processed = 0;
-  std::int64_t frame_index = 0;  // over the whole database, for the statistics
-  double previous_hypothesis_value = 0.0;
-  bool closed = false;
-  // Localization mode: the optimised poses of every stored node, and the correction of the
-  // odometry found by the last recognised place.
-  bool localization = false;
-  std::map<NodeId, double> mapping_posterior;  // the map's, while localizing
-  double mapping_previous_hypothesis_value = 0.0;
-  std::map<NodeId, Transform> map_poses;
-  std::optional<Transform> localization_correction;
-  // The laser scans of the nodes in RAM, for scan matching (icp_odometry_refinement,
-  // proximity_loop_closures): the frame's own, else loaded from the storage once.
-  std::map<NodeId, LaserScan> scans;
-};
+Rtabmap::Impl::Impl(const RtabmapOptions& opts, std::unique_ptr<storage::Storage> ltm)
+    : options(opts),
+      storage(requireWritable(std::move(ltm))),
+      extractor(opts.features),
+      memory(opts.memory, opts.dictionary, opts.features.max_features, storage.get()),
+      filter(opts.bayes),
+      optimizer(std::make_unique<graph::PoseGraphOptimizer>(opts.graph)) {
+  if (memory.resumed()) resumeFilter();
+}
 
 // A reopened map continues the posterior of its last frame (notes section 7).
 void Rtabmap::Impl::resumeFilter() {
@@ -385,100 +312,6 @@ std::optional<Link> Rtabmap::Impl::verifyLoopClosure(const SensorData& data,
   }
   result.times.verification_ms = stopwatch.elapsedMs();
   return verified;
-}
-
-bool Rtabmap::Impl::scanMatching() const {
-  return options.local_map.icp_odometry_refinement || options.local_map.proximity_loop_closures;
-}
-
-const LaserScan& Rtabmap::Impl::scanOf(NodeId id) {
-  auto found = scans.find(id);
-  if (found != scans.end()) return found->second;
-  std::optional<SensorData> stored = storage->loadSensorData(id);
-  return scans.emplace(id, stored ? std::move(stored->scan) : LaserScan()).first->second;
-}
-
-// The neighbour link of the frame's node gets the 2D ICP of the two nodes' scans instead of
-// the odometry it started from (LocalMapOptions::icp_odometry_refinement): wheel odometry
-// drifts, above all in rotation, while consecutive scans of the same walls do not.
-void Rtabmap::Impl::refineOdometry(const SensorData& data, const memory::UpdateResult& update,
-                                   ProcessResult& result) {
-  const Stopwatch stopwatch;
-  if (scanMatching() && !update.merged && !data.scan.empty()) scans[update.node_id] = data.scan;
-  if (options.local_map.icp_odometry_refinement && !update.merged && !data.scan.empty() &&
-      data.odometry) {
-    const memory::Node& node = *memory.node(update.node_id);
-    for (const auto& [previous, link] : node.links) {  // link: node -> previous
-      if (link.kind != LinkKind::kNeighbor || previous > update.node_id) continue;
-      // Without the previous node's odometry the link is a placeholder, not a motion.
-      if (!memory.node(previous)->odometry_pose) break;
-      const LaserScan& previous_scan = scanOf(previous);
-      if (previous_scan.empty()) break;
-      const registration::RegistrationResult icp = registration::registerScansSearched(
-          previous_scan, data.scan, link.transform.inverse(), options.registration.correlative,
-          options.registration.icp);
-      if (!icp.accepted()) break;
-      const std::optional<registration::FusedMotion> fused =
-          registration::fuseMotion(link.transform.inverse(), data.odometry->covariance, icp,
-                                   options.local_map.icp_odometry_gate);
-      if (fused) {
-        memory.refineNeighborLink(previous, update.node_id, fused->motion,
-                                  fused->covariance.inverse());
-        result.odometry_refined = true;
-      }
-      break;
-    }
-  }
-  result.times.odometry_refinement_ms = stopwatch.elapsedMs();
-}
-
-// Notes section 5, proximity by space: the new node's scan against the nearest node of each
-// other pass through the place, started from their poses in the local map; a registration
-// that converges is a loop closure, checked by the local map's graph test as the global ones.
-void Rtabmap::Impl::detectProximityLoopClosures(const SensorData& data,
-                                                const memory::UpdateResult& update,
-                                                ProcessResult& result) {
-  const Stopwatch stopwatch;
-  const NodeId node = update.node_id;
-  if (options.local_map.proximity_loop_closures && !update.merged && !data.scan.empty() &&
-      result.pose) {
-    std::map<NodeId, PlacedNode> placed;
-    for (const NodeId id : localMapNodes(node)) {
-      const auto pose = local_map.poses().find(id);
-      if (pose != local_map.poses().end())
-        placed.emplace(id, PlacedNode{pose->second, memory.node(id)->map_id});
-    }
-    std::set<NodeId> linked;
-    for (const auto& [other, link] : memory.node(node)->links) linked.insert(other);
-    for (const NodeId candidate : proximityCandidates(placed, node, linked, options.local_map)) {
-      const LaserScan& scan = scanOf(candidate);
-      if (scan.empty()) continue;
-      // The poses may have moved with a loop closure of this frame: read them again.
-      const Transform guess =
-          local_map.poses().at(node).inverse() * local_map.poses().at(candidate);
-      const registration::RegistrationResult icp = registration::registerScansSearched(
-          data.scan, scan, guess, options.registration.correlative, options.registration.icp);
-      if (!icp.accepted()) continue;
-      Link link;
-      link.from = node;
-      link.to = candidate;
-      link.kind = LinkKind::kProximityLoopClosure;
-      link.transform = icp.transform;
-      link.information = icp.information;
-      const LocalMapUpdate checked = placeInLocalMap(node, link, result.retracted_loop_closures);
-      if (checked.loop_closure_rejected || checked.loop_closure_pending) continue;
-      for (const Link& added : checked.loop_closures) memory.addLoopClosure(added);
-      result.loop_closures.insert(result.loop_closures.end(), checked.loop_closures.begin(),
-                                  checked.loop_closures.end());
-      result.proximity_loop_closures.push_back(candidate);
-      const std::optional<Transform>& odometry = memory.node(node)->odometry_pose;
-      if (checked.pose && odometry && data.odometry) {
-        result.map_to_odometry = *checked.pose * odometry->inverse();
-        result.pose = result.map_to_odometry * data.odometry->T_odom_robot;
-      }
-    }
-  }
-  result.times.proximity_ms = stopwatch.elapsedMs();
 }
 
 // Notes section 6: the local map (RAM nodes joined to the newest node) is optimised rooted at
