@@ -3,6 +3,8 @@ add_library(engram)
 add_library(engram::engram ALIAS engram)
 
 target_sources(engram PRIVATE
+  # internal: helpers shared by several modules (src/internal, never installed)
+  internal/line_reader.cpp
   # core
   core/check.cpp
   core/errors.cpp
@@ -14,7 +16,6 @@ target_sources(engram PRIVATE
   # io
   io/carmen.cpp
   io/image_sequence.cpp
-  io/line_reader.cpp
   io/loop_closure_ground_truth.cpp
   io/occupancy_grid_io.cpp
   io/point_cloud_io.cpp
@@ -40,6 +41,7 @@ target_sources(engram PRIVATE
   storage/sqlite_statistics.cpp
   storage/sqlite_storage.cpp
   storage/async_storage.cpp
+  storage/stored_graph.cpp
   # memory
   memory/long_term_memory.cpp
   memory/memory.cpp
@@ -55,10 +57,10 @@ target_sources(engram PRIVATE
   # graph
   graph/components.cpp
   graph/gauss_newton.cpp
+  graph/global_graph.cpp
   graph/graph_checks.cpp
   graph/graph_terms.cpp
   graph/optimizer.cpp
-  graph/stored_graph.cpp
   graph/spanning_tree.cpp
   graph/toro.cpp
   graph/toro_2d.cpp
@@ -78,13 +80,19 @@ target_sources(engram PRIVATE
   report/report.cpp
   report/report_figures.cpp
   report/summary_format.cpp
+  # local_map
+  local_map/local_map_options.cpp
+  local_map/local_map.cpp
+  local_map/session_join.cpp
+  local_map/proximity.cpp
   # facade
   rtabmap/options_io.cpp
-  rtabmap/local_map.cpp
-  rtabmap/session_join.cpp
+  rtabmap/node_geometry.cpp
+  rtabmap/place_recognition.cpp
+  rtabmap/loop_closure_acceptor.cpp
+  rtabmap/scan_matcher.cpp
   rtabmap/localization.cpp
-  rtabmap/proximity.cpp
-  rtabmap/scan_matching.cpp
+  rtabmap/stages.cpp
   rtabmap/rtabmap.cpp)
 
 configure_file("${PROJECT_SOURCE_DIR}/cmake/version.hpp.in"
@@ -98,7 +106,10 @@ target_include_directories(engram
   PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
     $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    # Private headers by module path ("internal/line_reader.hpp", "local_map/local_map.hpp").
+    "${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_features(engram PUBLIC cxx_std_17)
 set_target_properties(engram PROPERTIES
   CXX_EXTENSIONS OFF

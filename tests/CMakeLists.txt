@@ -11,19 +11,28 @@ target_compile_definitions(engram_testing PRIVATE
   ENGRAM_DEFAULT_DATA_DIR="${ENGRAM_DEFAULT_DATA_DIR}")
 target_link_libraries(engram_testing PUBLIC GTest::gtest PRIVATE engram_project_options)
 
-# engram_add_test(<module> <unit>) builds tests/<module>/<unit>_test.cpp into engram_<unit>_test.
+# engram_add_test(<module> <unit> [LABEL <label>]) builds tests/<module>/<unit>_test.cpp into
+# engram_<unit>_test. LABEL defaults to unit (run in the Release and the sanitizer passes);
+# end_to_end runs once, in the Release pass: long real-data tests that would take minutes
+# under the sanitizers.
 function(engram_add_test module unit)
+  cmake_parse_arguments(PARSE_ARGV 2 test "" "LABEL" "")
+  if(NOT test_LABEL)
+    set(test_LABEL unit)
+  endif()
   set(target engram_${unit}_test)
   add_executable(${target} ${module}/${unit}_test.cpp)
-  # Private headers of the module under test (e.g. src/io/line_reader.hpp).
-  target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}/src/${module}")
+  # Private headers of the module under test (e.g. src/io/text_fields.hpp), and of the library
+  # by module path ("internal/line_reader.hpp", "local_map/local_map.hpp").
+  target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}/src/${module}"
+                                               "${PROJECT_SOURCE_DIR}/src")
   target_link_libraries(${target} PRIVATE engram::engram engram_testing GTest::gtest_main
                                           engram_project_options)
   # Test names start with the module ("storage.StorageBackendTest/...") so that
   # `ctest -R '^storage\.'` runs one module; a second label cannot be passed through
   # gtest_discover_tests' PROPERTIES (its list is flattened), hence the prefix.
   gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${module}."
-                       PROPERTIES LABELS unit)
+                       PROPERTIES LABELS ${test_LABEL})
 endfunction()
 
 engram_add_test(core check)
@@ -50,6 +59,7 @@ engram_add_test(dictionary visual_dictionary)
 engram_add_test(storage storage_backend)
 engram_add_test(storage sqlite_storage)
 engram_add_test(storage async_storage)
+engram_add_test(storage stored_graph)
 engram_add_test(memory memory)
 engram_add_test(memory long_term_memory)
 engram_add_test(registration visual_registration)
@@ -59,10 +69,10 @@ engram_add_test(graph block_normal_equations)
 engram_add_test(graph components)
 engram_add_test(graph gauss_newton)
 engram_add_test(graph optimizer)
-engram_add_test(graph stored_graph)
 engram_add_test(graph toro)
 engram_add_test(registration icp)
 engram_add_test(registration correlative_scan_matcher)
+engram_add_test(registration correlative_scan_matcher_real LABEL end_to_end)
 engram_add_test(registration scan_odometry)
 engram_add_test(registration icp_laser_real)
 engram_add_test(loop likelihood)
@@ -74,9 +84,12 @@ engram_add_test(maps occupancy_grid_builder)
 engram_add_test(maps point_cloud_builder)
 engram_add_test(rtabmap options_io)
 engram_add_test(rtabmap options_doc)
+target_compile_definitions(engram_options_doc_test PRIVATE
+  ENGRAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 engram_add_test(rtabmap rtabmap)
 engram_add_test(rtabmap global_map)
-engram_add_test(rtabmap local_map)
+engram_add_test(local_map local_map)
+engram_add_test(local_map proximity)
 engram_add_test(rtabmap loop_closure_samples)
 engram_add_test(rtabmap persistence)
 engram_add_test(rtabmap loop_closure_verification)
@@ -174,6 +187,5 @@ target_link_libraries(engram_simulated_sessions_test PRIVATE engram::engram engr
 gtest_discover_tests(engram_simulated_sessions_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "rtabmap."
                      PROPERTIES LABELS end_to_end)
 # Laser-only mapping through the facade, on a simulated corridor loop.
-engram_add_test(rtabmap proximity)
 engram_add_test(rtabmap laser_only)
 target_link_libraries(engram_laser_only_test PRIVATE engram::sim)

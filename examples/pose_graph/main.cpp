@@ -13,10 +13,11 @@
 #include <engram/core/errors.hpp>
 #include <engram/core/pose_graph.hpp>
 #include <engram/graph/components.hpp>
+#include <engram/graph/global_graph.hpp>
 #include <engram/graph/optimizer.hpp>
-#include <engram/graph/stored_graph.hpp>
 #include <engram/io/pose_graph_io.hpp>
 #include <engram/storage/sqlite_storage.hpp>
+#include <engram/storage/stored_graph.hpp>
 
 #include "../common/realtime_allocator.hpp"
 
@@ -159,7 +160,7 @@ int main(int argc, char** argv) {
       engram::storage::SqliteStorageOptions storage_options;
       storage_options.read_only = true;
       const engram::storage::SqliteStorage storage(arguments.input, storage_options);
-      graph = engram::graph::loadStoredGraph(storage);
+      graph = engram::storage::loadStoredGraph(storage);
       result = timed([&] { return engram::graph::optimizeGlobalGraph(graph, options); });
     } else {
       graph = engram::io::readPoseGraph(arguments.input);

@@ -24,7 +24,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "../core/flann_include.hpp"  // after the standard headers, see there
+#include "internal/flann_include.hpp"  // after the standard headers, see there
 
 #include "engram/core/check.hpp"
 #include "engram/core/errors.hpp"

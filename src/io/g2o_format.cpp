@@ -1,8 +1,6 @@
 // The g2o text format: VERTEX_SE2, EDGE_SE2, VERTEX_SE3:QUAT, EDGE_SE3:QUAT and FIX records.
 #include <cstdio>
-#include <fstream>
-#include <iomanip>
-#include <limits>
+#include <ostream>
 
 #include "engram/core/errors.hpp"
 #include "pose_graph_formats.hpp"
@@ -60,6 +58,38 @@ void writeUpperTriangle(std::ostream& out, const Eigen::MatrixXd& matrix) {
     for (int c = r; c < matrix.cols(); ++c) out << ' ' << matrix(r, c);
   }
 }
+
+void writeG2oVertex(std::ostream& out, NodeId id, const Transform& pose, bool planar) {
+  if (planar) {
+    const Eigen::Vector3d v = toPlanarVector(pose);
+    out << "VERTEX_SE2 " << id << ' ' << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+  } else {
+    const Eigen::Quaterniond q(pose.linear());
+    const Eigen::Vector3d& t = pose.translation();
+    out << "VERTEX_SE3:QUAT " << id << ' ' << t.x() << ' ' << t.y() << ' ' << t.z() << ' ' << q.x()
+        << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
+  }
+}
+
+void writeG2oEdge(std::ostream& out, const Link& link, bool planar) {
+  if (planar) {
+    const Eigen::Vector3d v = toPlanarVector(link.transform);
+    out << "EDGE_SE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' '
+        << v.z();
+    writeUpperTriangle(out, information6ToPlanar(link.information));
+  } else {
+    const Eigen::Quaterniond q(link.transform.linear());
+    const Eigen::Vector3d& t = link.transform.translation();
+    out << "EDGE_SE3:QUAT " << link.from << ' ' << link.to << ' ' << t.x() << ' ' << t.y() << ' '
+        << t.z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w();
+    writeUpperTriangle(out, link.information);
+  }
+  out << '\n';
+}
+
+void writeG2oFixed(std::ostream& out, const PoseGraph& graph) {
+  for (NodeId id : graph.fixed) out << "FIX " << id << '\n';
+}
 }  // namespace
 
 void parseG2oLine(const TextFields& fields, PoseGraphBuilder& builder) {
@@ -81,39 +111,7 @@ void parseG2oLine(const TextFields& fields, PoseGraphBuilder& builder) {
 }
 
 void writeG2o(const PoseGraph& graph, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw IoError(path, "cannot open for writing");
-  out << std::setprecision(std::numeric_limits<double>::max_digits10);
-  const bool planar = graph.dimension == GraphDimension::k2D;
-  for (const auto& [id, pose] : graph.poses) {
-    if (planar) {
-      const Eigen::Vector3d v = toPlanarVector(pose);
-      out << "VERTEX_SE2 " << id << ' ' << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
-    } else {
-      const Eigen::Quaterniond q(pose.linear());
-      const Eigen::Vector3d& t = pose.translation();
-      out << "VERTEX_SE3:QUAT " << id << ' ' << t.x() << ' ' << t.y() << ' ' << t.z() << ' '
-          << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w() << '\n';
-    }
-  }
-  for (const Link& link : graph.links) {
-    if (planar) {
-      const Eigen::Vector3d v = toPlanarVector(link.transform);
-      out << "EDGE_SE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' '
-          << v.z();
-      writeUpperTriangle(out, information6ToPlanar(link.information));
-    } else {
-      const Eigen::Quaterniond q(link.transform.linear());
-      const Eigen::Vector3d& t = link.transform.translation();
-      out << "EDGE_SE3:QUAT " << link.from << ' ' << link.to << ' ' << t.x() << ' ' << t.y() << ' '
-          << t.z() << ' ' << q.x() << ' ' << q.y() << ' ' << q.z() << ' ' << q.w();
-      writeUpperTriangle(out, link.information);
-    }
-    out << '\n';
-  }
-  for (NodeId id : graph.fixed) out << "FIX " << id << '\n';
-  out.flush();
-  if (!out) throw IoError(path, "write failed");
+  writeRecords(graph, path, RecordWriter{writeG2oVertex, writeG2oEdge, writeG2oFixed});
 }
 
 }  // namespace engram::io

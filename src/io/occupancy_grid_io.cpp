@@ -17,7 +17,7 @@
 
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 #include "text_fields.hpp"
 
 namespace engram::io {

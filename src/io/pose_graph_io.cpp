@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <fstream>
+#include <iomanip>
+#include <limits>
 #include <map>
 #include <set>
 
 #include "engram/core/errors.hpp"
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 #include "pose_graph_formats.hpp"
 #include "text_fields.hpp"
 
@@ -176,6 +179,18 @@ PoseGraph PoseGraphBuilder::finish() {
     }
   }
   return std::move(graph_);
+}
+
+void writeRecords(const PoseGraph& graph, const std::string& path, const RecordWriter& writer) {
+  std::ofstream out(path);
+  if (!out) throw IoError(path, "cannot open for writing");
+  out << std::setprecision(std::numeric_limits<double>::max_digits10);
+  const bool planar = graph.dimension == GraphDimension::k2D;
+  for (const auto& [id, pose] : graph.poses) writer.vertex(out, id, pose, planar);
+  for (const Link& link : graph.links) writer.edge(out, link, planar);
+  if (writer.trailer != nullptr) writer.trailer(out, graph);
+  out.flush();
+  if (!out) throw IoError(path, "write failed");
 }
 
 Matrix6d planarToInformation6(const Eigen::Matrix3d& planar) {

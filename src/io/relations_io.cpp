@@ -7,7 +7,7 @@
 #include <locale>
 
 #include "engram/core/errors.hpp"
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 #include "text_fields.hpp"
 
 namespace engram::io {

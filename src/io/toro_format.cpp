@@ -1,7 +1,5 @@
 // The TORO text format: VERTEX2, EDGE2, VERTEX3, EDGE3 and EQUIV records.
-#include <fstream>
-#include <iomanip>
-#include <limits>
+#include <ostream>
 
 #include "engram/core/errors.hpp"
 #include "pose_graph_formats.hpp"
@@ -67,6 +65,37 @@ void parseEdge3(const TextFields& fields, PoseGraphBuilder& builder) {
   link.information = readUpperTriangle(fields, 9, 6, "EDGE3");
   builder.addEdge(fields, GraphDimension::k3D, std::move(link));
 }
+
+void writeToroVertex(std::ostream& out, NodeId id, const Transform& pose, bool planar) {
+  if (planar) {
+    const Eigen::Vector3d v = toPlanarVector(pose);
+    out << "VERTEX2 " << id << ' ' << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+  } else {
+    const XyzRpy v = toXyzRpy(pose);
+    out << "VERTEX3 " << id << ' ' << v.x << ' ' << v.y << ' ' << v.z << ' ' << v.roll << ' '
+        << v.pitch << ' ' << v.yaw << '\n';
+  }
+}
+
+void writeToroEdge(std::ostream& out, const Link& link, bool planar) {
+  if (planar) {
+    const Eigen::Vector3d v = toPlanarVector(link.transform);
+    const Eigen::Matrix3d rotation = toroRotation(v.z());
+    const Eigen::Matrix3d toro =
+        rotation * information6ToPlanar(link.information) * rotation.transpose();
+    out << "EDGE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' ' << v.z()
+        << ' ' << toro(0, 0) << ' ' << toro(0, 1) << ' ' << toro(1, 1) << ' ' << toro(2, 2) << ' '
+        << toro(0, 2) << ' ' << toro(1, 2) << '\n';
+  } else {
+    const XyzRpy v = toXyzRpy(link.transform);
+    out << "EDGE3 " << link.from << ' ' << link.to << ' ' << v.x << ' ' << v.y << ' ' << v.z << ' '
+        << v.roll << ' ' << v.pitch << ' ' << v.yaw;
+    for (int r = 0; r < 6; ++r) {
+      for (int c = r; c < 6; ++c) out << ' ' << link.information(r, c);
+    }
+    out << '\n';
+  }
+}
 }  // namespace
 
 void parseToroLine(const TextFields& fields, PoseGraphBuilder& builder) {
@@ -91,41 +120,7 @@ void parseToroLine(const TextFields& fields, PoseGraphBuilder& builder) {
 }
 
 void writeToro(const PoseGraph& graph, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw IoError(path, "cannot open for writing");
-  out << std::setprecision(std::numeric_limits<double>::max_digits10);
-  const bool planar = graph.dimension == GraphDimension::k2D;
-  for (const auto& [id, pose] : graph.poses) {
-    if (planar) {
-      const Eigen::Vector3d v = toPlanarVector(pose);
-      out << "VERTEX2 " << id << ' ' << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
-    } else {
-      const XyzRpy v = toXyzRpy(pose);
-      out << "VERTEX3 " << id << ' ' << v.x << ' ' << v.y << ' ' << v.z << ' ' << v.roll << ' '
-          << v.pitch << ' ' << v.yaw << '\n';
-    }
-  }
-  for (const Link& link : graph.links) {
-    if (planar) {
-      const Eigen::Vector3d v = toPlanarVector(link.transform);
-      const Eigen::Matrix3d rotation = toroRotation(v.z());
-      const Eigen::Matrix3d toro =
-          rotation * information6ToPlanar(link.information) * rotation.transpose();
-      out << "EDGE2 " << link.from << ' ' << link.to << ' ' << v.x() << ' ' << v.y() << ' ' << v.z()
-          << ' ' << toro(0, 0) << ' ' << toro(0, 1) << ' ' << toro(1, 1) << ' ' << toro(2, 2) << ' '
-          << toro(0, 2) << ' ' << toro(1, 2) << '\n';
-    } else {
-      const XyzRpy v = toXyzRpy(link.transform);
-      out << "EDGE3 " << link.from << ' ' << link.to << ' ' << v.x << ' ' << v.y << ' ' << v.z
-          << ' ' << v.roll << ' ' << v.pitch << ' ' << v.yaw;
-      for (int r = 0; r < 6; ++r) {
-        for (int c = r; c < 6; ++c) out << ' ' << link.information(r, c);
-      }
-      out << '\n';
-    }
-  }
-  out.flush();
-  if (!out) throw IoError(path, "write failed");
+  writeRecords(graph, path, RecordWriter{writeToroVertex, writeToroEdge, nullptr});
 }
 
 }  // namespace engram::io

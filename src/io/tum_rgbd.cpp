@@ -18,7 +18,7 @@
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
 #include "engram/io/trajectory_io.hpp"
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 #include "text_fields.hpp"
 
 namespace engram::io {

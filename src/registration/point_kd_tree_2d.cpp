@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "../core/flann_include.hpp"  // after the standard headers, see there
+#include "internal/flann_include.hpp"  // after the standard headers, see there
 
 #include "engram/core/check.hpp"
 

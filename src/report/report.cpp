@@ -12,10 +12,11 @@
 #include "engram/core/options.hpp"
 #include "engram/eval/trajectory_evaluation.hpp"
 #include "engram/graph/components.hpp"
-#include "engram/graph/stored_graph.hpp"
+#include "engram/graph/global_graph.hpp"
 #include "engram/io/occupancy_grid_io.hpp"
 #include "engram/io/point_cloud_io.hpp"
 #include "engram/storage/storage.hpp"
+#include "engram/storage/stored_graph.hpp"
 #include "report_data.hpp"
 #include "report_figures.hpp"
 
@@ -72,7 +73,8 @@ TimeSummary summarizeTimes(const std::vector<storage::FrameStatistics>& statisti
 ReportData gather(const storage::Storage& storage, const ReportOptions& options,
                   std::map<NodeId, LaserScan>& scans) {
   ReportData data;
-  data.optimized = graph::optimizeStoredGraph(storage, options.optimizer, &data.graph);
+  data.graph = storage::loadStoredGraph(storage);
+  data.optimized = graph::optimizeGlobalGraph(data.graph, options.optimizer);
   data.statistics = storage.statistics();
   std::set<MapId> sessions;
   for (const auto& [id, pose] : data.graph.poses) {

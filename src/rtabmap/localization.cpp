@@ -1,5 +1,10 @@
 #include "localization.hpp"
 
+#include <utility>
+
+#include "node_geometry.hpp"
+#include "stopwatch.hpp"
+
 namespace engram {
 
 QueryWords lookUpWords(const dictionary::VisualDictionary& dictionary,
@@ -18,6 +23,59 @@ QueryWords lookUpWords(const dictionary::VisualDictionary& dictionary,
     if (word != kInvalidQueryWord) ++query.counts[word];
   }
   return query;
+}
+
+void Localizer::start(std::map<NodeId, Transform> map_poses, RecognitionState mapping) {
+  active_ = true;
+  map_poses_ = std::move(map_poses);
+  correction_.reset();
+  mapping_ = std::move(mapping);
+}
+
+RecognitionState Localizer::stop() {
+  active_ = false;
+  map_poses_.clear();
+  correction_.reset();
+  return std::move(mapping_);
+}
+
+void Localizer::localize(FrameContext& context, memory::Memory& memory,
+                         const storage::Storage& storage, PlaceRecognition& recognition,
+                         const memory::MemoryOptions& memory_options, int max_features) {
+  const SensorData& data = context.data;
+  const QueryWords query = lookUpWords(memory.dictionary(), context.features);
+  // The memory's rule for a bad signature (notes section 2), on the frame's words.
+  context.bad_signature =
+      static_cast<double>(query.words.size()) < memory_options.bad_signature_ratio * max_features;
+  context.likelihood =
+      recognition.likelihood(memory, query.counts, context.bad_signature, memory.size() + 1);
+  const Stopwatch stopwatch;
+  context.detected = recognition.updatePosterior(memory, context.likelihood);
+  context.times.posterior_ms = stopwatch.elapsedMs();
+  if (context.detected) {
+    context.hypothesis = recognition.hypothesis();
+    const NodeId place = context.hypothesis.id;
+    if (recognition.reachesThreshold(context.hypothesis) && map_poses_.count(place)) {
+      context.candidate = place;
+      const registration::NodeRegistration registration = recognition.verify(
+          frameGeometry(context.features.keypoints, context.features.points, data), query.words,
+          storedGeometry(memory, storage, place), memory.node(place)->words);
+      if (registration.accepted()) {
+        Link link;
+        link.transform = registration.result.transform;
+        context.verification.link = link;
+        context.verification.registration = registration.result;
+        context.candidate_decision.accepted = true;  // the robot is at the recognised place
+        context.pose = map_poses_.at(place) * registration.result.transform.inverse();
+        if (data.odometry) correction_ = *context.pose * data.odometry->T_odom_robot.inverse();
+      } else {
+        context.verification.rejection_reason = registration.result.message;
+      }
+    }
+  }
+  if (!context.pose && correction_ && data.odometry)
+    context.pose = *correction_ * data.odometry->T_odom_robot;
+  if (correction_) context.map_to_odometry = *correction_;
 }
 
 }  // namespace engram

@@ -15,9 +15,9 @@
 #include <type_traits>
 #include <utility>
 
-#include "../io/line_reader.hpp"
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
+#include "internal/line_reader.hpp"
 
 namespace engram {
 namespace {

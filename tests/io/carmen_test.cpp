@@ -14,7 +14,7 @@
 
 #include "engram/core/errors.hpp"
 #include "engram/core/transform.hpp"
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 #include "mutation.hpp"
 #include "test_data.hpp"
 

@@ -1,4 +1,4 @@
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 
 #include <bzlib.h>
 #include <gtest/gtest.h>
@@ -15,7 +15,8 @@ namespace engram::io {
 namespace {
 
 const std::string kText = "first line\r\nsecond\n\nfourth, last without newline";
-const std::vector<std::string> kLines = {"first line", "second", "", "fourth, last without newline"};
+const std::vector<std::string> kLines = {"first line", "second", "",
+                                         "fourth, last without newline"};
 
 void writeBytes(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
@@ -25,7 +26,8 @@ void writeBytes(const std::string& path, const std::string& bytes) {
 void writeGzip(const std::string& path, const std::string& text) {
   gzFile file = gzopen(path.c_str(), "wb");
   ASSERT_NE(file, nullptr);
-  ASSERT_EQ(gzwrite(file, text.data(), static_cast<unsigned>(text.size())), static_cast<int>(text.size()));
+  ASSERT_EQ(gzwrite(file, text.data(), static_cast<unsigned>(text.size())),
+            static_cast<int>(text.size()));
   gzclose(file);
 }
 

@@ -18,11 +18,10 @@
 namespace engram {
 namespace {
 
-// The document is part of the source tree: docs/options.md, three levels above this file
-// (tests/rtabmap/options_doc_test.cpp).
+// The document is part of the source tree: docs/options.md. The source folder comes from the
+// build (ENGRAM_SOURCE_DIR), not from __FILE__, which a compiler cache may make relative.
 std::filesystem::path optionsDocPath() {
-  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "docs" /
-         "options.md";
+  return std::filesystem::path(ENGRAM_SOURCE_DIR) / "docs" / "options.md";
 }
 
 std::string trim(const std::string& text) {

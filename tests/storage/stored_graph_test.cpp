@@ -1,11 +1,12 @@
-// The offline global optimisation of the whole graph kept in a storage: two sessions, each in
-// its own odometry frame, joined by one loop closure; nodes in LTM, WM and STM alike.
-#include "engram/graph/stored_graph.hpp"
+// The offline global optimisation of the whole graph kept in a storage (storage::loadStoredGraph,
+// then graph::optimizeGlobalGraph): two sessions, each in its own odometry frame, joined by one
+// loop closure; nodes in LTM, WM and STM alike.
+#include "engram/storage/stored_graph.hpp"
 
 #include <gtest/gtest.h>
 
 #include "engram/graph/components.hpp"
-
+#include "engram/graph/global_graph.hpp"
 #include "engram/storage/storage.hpp"
 #include "stored_maps.hpp"
 #include "synthetic_graphs.hpp"
@@ -13,18 +14,26 @@
 namespace engram::graph {
 namespace {
 
+// The graph of a storage, optimised (what report::writeReport and optimizeGlobalMap do).
+OptimizationResult optimizeStoredGraph(const storage::Storage& store, PoseGraph* graph = nullptr) {
+  PoseGraph loaded = storage::loadStoredGraph(store);
+  OptimizationResult result = optimizeGlobalGraph(loaded);
+  if (graph != nullptr) *graph = std::move(loaded);
+  return result;
+}
+
 TEST(OptimizeStoredGraph, JoinsTheSessionsOfAStorageThroughTheirLoopClosure) {
   storage::InMemoryStorage store;
   const std::map<NodeId, Transform> truth = testing::writeTwoSessionMap(store);
 
-  const PoseGraph graph = loadStoredGraph(store);
+  const PoseGraph graph = storage::loadStoredGraph(store);
   EXPECT_EQ(graph.poses.size(), 12u);
   EXPECT_EQ(graph.links.size(), 12u) << "10 odometry links and two loop closures, each once";
   EXPECT_TRUE(graph.poses.at(7).isApprox(Transform::Identity()))
       << "session 2 in its own odometry frame";
 
   PoseGraph optimised_graph;
-  const OptimizationResult result = optimizeStoredGraph(store, {}, &optimised_graph);
+  const OptimizationResult result = optimizeStoredGraph(store, &optimised_graph);
   EXPECT_EQ(optimised_graph.links.size(), 12u);
   // From the poses chained along the tree, the 5 cm error of one odometry link is spread over
   // the loop 5 -> 8 -> 9 -> 10 -> 3 -> 4 -> 5.

@@ -1,6 +1,6 @@
 // The candidates of proximity loop closures (src/rtabmap/proximity.hpp): the nearest node of
 // each other pass through the neighbourhood, never the current pass.
-#include "proximity.hpp"
+#include "local_map/proximity.hpp"
 
 #include <gtest/gtest.h>
 

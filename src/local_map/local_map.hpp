@@ -1,5 +1,6 @@
 // The local map of online SLAM (notes section 6): the nodes in RAM joined to the newest node,
-// their optimised poses, and the graph check of a new loop closure. Private to Rtabmap.
+// their optimised poses, and the graph check of a new loop closure. Private to the local_map
+// module.
 #pragma once
 
 #include <map>

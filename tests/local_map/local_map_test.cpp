@@ -1,7 +1,7 @@
 // The local map of online SLAM: poses predicted from the odometry, a consistent loop closure
 // optimised into the map, a contradicting one rejected with the poses kept, and a loop closure
 // to another session moving that session onto it, once enough consistent ones agree.
-#include "local_map.hpp"
+#include "local_map/local_map.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,6 @@
 // Proximity loop closures (algorithm notes section 5): the nodes of the local map near the new
-// node, on another pass through the place, for 2D ICP of their laser scans. Private to Rtabmap.
+// node, on another pass through the place, for 2D ICP of their laser scans. Private to the
+// local_map module.
 #pragma once
 
 #include <map>
@@ -8,7 +9,7 @@
 
 #include "engram/core/ids.hpp"
 #include "engram/core/transform.hpp"
-#include "engram/rtabmap.hpp"
+#include "engram/local_map/local_map_options.hpp"
 
 namespace engram {
 

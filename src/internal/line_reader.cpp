@@ -1,4 +1,4 @@
-#include "line_reader.hpp"
+#include "internal/line_reader.hpp"
 
 #include <bzlib.h>
 #include <zlib.h>

@@ -1,4 +1,4 @@
-// Joining two sessions' maps by a consensus of loop closures. Private to Rtabmap.
+// Joining two sessions' maps by a consensus of loop closures. Private to the local_map module.
 //
 // Within a session, odometry checks every loop closure (the local map's graph test). Between
 // two sessions nothing does: the first loop closure alone would fix their relative pose, and
