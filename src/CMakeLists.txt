@@ -33,6 +33,7 @@ target_sources(engram PRIVATE
   dictionary/visual_dictionary.cpp
   # storage
   storage/storage.cpp
+  storage/batch_rules.cpp
   storage/open_storage.cpp
   storage/sqlite_codec.cpp
   storage/sqlite_database.cpp

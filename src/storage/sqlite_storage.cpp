@@ -1,11 +1,11 @@
 #include "engram/storage/sqlite_storage.hpp"
 
 #include <algorithm>
-#include <set>
 #include <utility>
 
 #include <opencv2/core.hpp>
 
+#include "batch_rules.hpp"
 #include "engram/core/check.hpp"
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
@@ -95,14 +95,9 @@ EncodedNode encodeNode(const FrameBatch::NewNode& node, const SqliteStorageOptio
   return encoded;
 }
 
-bool knownLocation(MemoryLocation location) {
-  const int value = static_cast<int>(location);
-  return value >= 0 && value <= 2;
-}
-
 }  // namespace
 
-struct SqliteStorage::Impl {
+struct SqliteStorage::Impl final : StoredContent {
   std::string path;
   SqliteStorageOptions options;
   std::unique_ptr<Connection> db;
@@ -115,10 +110,14 @@ struct SqliteStorage::Impl {
   Statement& statement(const std::string& sql) const { return db->cached(sql); }
 
   bool exists(const std::string& sql, std::int64_t key) const;
-  bool exists(const std::string& sql, std::int64_t first, std::int64_t second) const;
-  std::optional<std::size_t> storedFeatureCount(NodeId id) const;
   std::int64_t count(const char* table) const;
-  void check(const FrameBatch& batch) const;
+  // StoredContent, for the batch rules (batch_rules.hpp), read inside the write transaction.
+  bool hasNode(NodeId id) const override;
+  bool hasWord(WordId id) const override;
+  bool hasSession(MapId map_id) const override;
+  std::optional<LinkKind> storedLinkKind(NodeId a, NodeId b) const override;
+  std::size_t storedWordCount(NodeId id) const override;
+  bool hasStatistics(std::int64_t frame_index) const override;
   void insert(const FrameBatch& batch, const std::vector<EncodedNode>& encoded);
   void insertNode(const FrameBatch::NewNode& node, const EncodedNode& encoded);
   void insertSensorData(const FrameBatch::NewNode& node, const EncodedNode& encoded);
@@ -136,106 +135,53 @@ bool SqliteStorage::Impl::exists(const std::string& sql, std::int64_t key) const
   return query.step();
 }
 
-bool SqliteStorage::Impl::exists(const std::string& sql, std::int64_t first,
-                                 std::int64_t second) const {
-  Statement& query = statement(sql);
-  const StatementReset reset(query);
-  query.bindInteger(1, first);
-  query.bindInteger(2, second);
-  return query.step();
-}
-
-std::optional<std::size_t> SqliteStorage::Impl::storedFeatureCount(NodeId id) const {
-  Statement& query = statement("SELECT feature_count FROM features WHERE node_id = ?1");
-  const StatementReset reset(query);
-  query.bindInteger(1, id);
-  if (!query.step()) return std::nullopt;
-  return static_cast<std::size_t>(query.integer(0));
-}
-
 std::int64_t SqliteStorage::Impl::count(const char* table) const {
   Statement& query = statement(std::string("SELECT count(*) FROM ") + table);
   const StatementReset reset(query);
   return query.step() ? query.integer(0) : 0;
 }
 
-// The rules of Storage::write, the same as InMemoryStorage's, checked inside the write
-// transaction before the first insert.
-void SqliteStorage::Impl::check(const FrameBatch& batch) const {
-  const auto node_exists = [&](NodeId id) {
-    return exists("SELECT 1 FROM nodes WHERE id = ?1", id);
-  };
-  std::set<NodeId> batch_nodes;
-  for (const FrameBatch::NewNode& node : batch.new_nodes) {
-    if (auto error = node.record.validate()) throw LogicError("SqliteStorage::write: " + *error);
-    const NodeId id = node.record.id;
-    ENGRAM_CHECK(!node_exists(id) && batch_nodes.insert(id).second, "SqliteStorage::write: node ",
-                 id, " already exists");
+bool SqliteStorage::Impl::hasNode(NodeId id) const {
+  return exists("SELECT 1 FROM nodes WHERE id = ?1", id);
+}
+
+bool SqliteStorage::Impl::hasWord(WordId id) const {
+  return exists("SELECT 1 FROM words WHERE id = ?1", id);
+}
+
+bool SqliteStorage::Impl::hasSession(MapId map_id) const {
+  return exists("SELECT 1 FROM sessions WHERE map_id = ?1", map_id);
+}
+
+// The expressions of the unique index links_pair, so that the lookup uses it.
+std::optional<LinkKind> SqliteStorage::Impl::storedLinkKind(NodeId a, NodeId b) const {
+  Statement& query = statement(
+      "SELECT kind FROM links WHERE min(from_id, to_id) = ?1 AND max(from_id, to_id) = ?2");
+  const StatementReset reset(query);
+  const auto [low, high] = std::minmax(a, b);
+  query.bindInteger(1, low);
+  query.bindInteger(2, high);
+  if (!query.step()) return std::nullopt;
+  const std::string kind = query.text(0);
+  const std::optional<LinkKind> parsed = linkKindFromString(kind);
+  if (!parsed) {
+    throw IoError(path, "database is corrupted: link " + std::to_string(low) + " - " +
+                            std::to_string(high) + " of unknown kind \"" + kind + "\"");
   }
-  std::set<WordId> batch_words;
-  for (const WordRecord& word : batch.new_words) {
-    ENGRAM_CHECK(word.id > 0 && word.descriptor.rows == 1, "SqliteStorage::write: word ", word.id,
-                 " needs an id > 0 and one descriptor row");
-    ENGRAM_CHECK(!codec::descriptorTypeName(word.descriptor.type()).empty(),
-                 "SqliteStorage::write: word ", word.id,
-                 ": descriptor must be CV_8UC1 or CV_32FC1");
-    ENGRAM_CHECK(
-        !exists("SELECT 1 FROM words WHERE id = ?1", word.id) && batch_words.insert(word.id).second,
-        "SqliteStorage::write: word ", word.id, " already exists");
-  }
-  if (batch.new_session) {
-    ENGRAM_CHECK(!exists("SELECT 1 FROM sessions WHERE map_id = ?1", batch.new_session->map_id),
-                 "SqliteStorage::write: session ", batch.new_session->map_id, " already exists");
-  }
-  const auto known = [&](NodeId id) { return batch_nodes.count(id) > 0 || node_exists(id); };
-  std::set<std::pair<NodeId, NodeId>> removed;
-  for (const auto& [from, to] : batch.removed_links) {
-    const auto pair = std::minmax(from, to);
-    ENGRAM_CHECK(exists("SELECT 1 FROM links WHERE min(from_id, to_id) = ?1 AND "
-                        "max(from_id, to_id) = ?2 AND kind NOT IN ('neighbor', 'merged')",
-                        pair.first, pair.second) &&
-                     removed.insert(pair).second,
-                 "SqliteStorage::write: removed link ", from, " -> ", to,
-                 " is not a stored loop closure");
-  }
-  std::set<std::pair<NodeId, NodeId>> batch_links;
-  for (const Link& link : batch.new_links) {
-    ENGRAM_CHECK(known(link.from) && known(link.to), "SqliteStorage::write: link ", link.from,
-                 " -> ", link.to, " to an unknown node");
-    ENGRAM_CHECK(link.from != link.to, "SqliteStorage::write: link of node ", link.from,
-                 " with itself");
-    const auto pair = std::minmax(link.from, link.to);
-    ENGRAM_CHECK((removed.count(pair) > 0 ||
-                  !exists("SELECT 1 FROM links WHERE min(from_id, to_id) = ?1 AND "
-                          "max(from_id, to_id) = ?2",
-                          pair.first, pair.second)) &&
-                     batch_links.insert(pair).second,
-                 "SqliteStorage::write: nodes ", link.from, " and ", link.to,
-                 " are already linked");
-  }
-  for (const NodeStateUpdate& update : batch.node_updates) {
-    ENGRAM_CHECK(known(update.id), "SqliteStorage::write: update of unknown node ", update.id);
-    ENGRAM_CHECK(knownLocation(update.location), "SqliteStorage::write: update of node ", update.id,
-                 ": unknown memory location ", static_cast<int>(update.location));
-  }
-  for (const NodeWordsUpdate& update : batch.word_updates) {
-    ENGRAM_CHECK(known(update.id), "SqliteStorage::write: words of unknown node ", update.id);
-    std::optional<std::size_t> expected = storedFeatureCount(update.id);
-    if (!expected) {
-      for (const FrameBatch::NewNode& node : batch.new_nodes) {
-        if (node.record.id == update.id) expected = node.record.words.size();
-      }
-    }
-    ENGRAM_CHECK(update.words.size() == expected.value_or(0),
-                 "SqliteStorage::write: ", update.words.size(), " words for node ", update.id,
-                 " which has ", expected.value_or(0));
-  }
-  if (batch.statistics) {
-    ENGRAM_CHECK(!exists("SELECT 1 FROM frame_statistics WHERE frame_index = ?1",
-                         batch.statistics->frame_index),
-                 "SqliteStorage::write: statistics of frame ", batch.statistics->frame_index,
-                 " already exist");
-  }
+  return parsed;
+}
+
+// A node stored without a features row has no words (loadNode reads it so).
+std::size_t SqliteStorage::Impl::storedWordCount(NodeId id) const {
+  Statement& query = statement("SELECT feature_count FROM features WHERE node_id = ?1");
+  const StatementReset reset(query);
+  query.bindInteger(1, id);
+  if (!query.step()) return 0;
+  return static_cast<std::size_t>(query.integer(0));
+}
+
+bool SqliteStorage::Impl::hasStatistics(std::int64_t frame_index) const {
+  return exists("SELECT 1 FROM frame_statistics WHERE frame_index = ?1", frame_index);
 }
 
 void SqliteStorage::Impl::insertNode(const FrameBatch::NewNode& node, const EncodedNode& encoded) {
@@ -446,6 +392,9 @@ void SqliteStorage::write(const FrameBatch& batch) {
   Impl& impl = *impl_;
   ENGRAM_CHECK(!impl.options.read_only, "SqliteStorage::write: ", impl.path, " is open read-only");
   if (batch.empty()) return;
+  // The rules the batch obeys on its own first: a refused node is named by the rule it
+  // breaks rather than by the codec that could not encode it.
+  checkBatchContents(batch, "SqliteStorage");
   std::vector<EncodedNode> encoded;
   encoded.reserve(batch.new_nodes.size());
   // A matrix this backend cannot encode is a broken rule of the batch, refused as a whole.
@@ -462,7 +411,7 @@ void SqliteStorage::write(const FrameBatch& batch) {
     }
   }
   sqlite::Transaction transaction(*impl.db);
-  impl.check(batch);
+  checkBatchAgainst(batch, impl, "SqliteStorage");
   impl.insert(batch, encoded);
   transaction.commit();
   impl.node_count += static_cast<std::int64_t>(batch.new_nodes.size());

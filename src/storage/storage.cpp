@@ -4,8 +4,7 @@
 #include <set>
 #include <utility>
 
-#include "engram/core/check.hpp"
-#include "engram/core/errors.hpp"
+#include "batch_rules.hpp"
 
 namespace engram::storage {
 
@@ -51,7 +50,8 @@ std::pair<NodeId, NodeId> pairOf(const Link& link) {
 
 }  // namespace
 
-struct InMemoryStorage::Impl {
+// The store answers the batch rules' questions itself (batch_rules.hpp).
+struct InMemoryStorage::Impl final : StoredContent {
   std::map<NodeId, NodeRecord> nodes;
   std::map<NodeId, SensorData> sensor_data;
   std::map<std::pair<NodeId, NodeId>, Link> links;  // stored as given
@@ -63,88 +63,26 @@ struct InMemoryStorage::Impl {
   NodeId max_node_id = kInvalidNodeId;
   WordId max_word_id = 0;
 
-  void check(const FrameBatch& batch) const;
+  bool hasNode(NodeId id) const override { return nodes.count(id) > 0; }
+  bool hasWord(WordId id) const override { return words.count(id) > 0; }
+  bool hasSession(MapId map_id) const override { return sessions.count(map_id) > 0; }
+  std::optional<LinkKind> storedLinkKind(NodeId a, NodeId b) const override {
+    const auto found = links.find(std::minmax(a, b));
+    if (found == links.end()) return std::nullopt;
+    return found->second.kind;
+  }
+  std::size_t storedWordCount(NodeId id) const override { return nodes.at(id).words.size(); }
+  bool hasStatistics(std::int64_t frame_index) const override {
+    return statistics.count(frame_index) > 0;
+  }
 };
-
-// The rules of Storage::write, checked before anything changes so that a refused batch leaves
-// the store as it was.
-void InMemoryStorage::Impl::check(const FrameBatch& batch) const {
-  std::set<NodeId> batch_nodes;
-  for (const FrameBatch::NewNode& node : batch.new_nodes) {
-    if (auto error = node.record.validate()) throw LogicError("InMemoryStorage::write: " + *error);
-    const NodeId id = node.record.id;
-    ENGRAM_CHECK(!nodes.count(id) && batch_nodes.insert(id).second, "InMemoryStorage::write: node ",
-                 id, " already exists");
-  }
-  std::set<WordId> batch_words;
-  for (const WordRecord& word : batch.new_words) {
-    ENGRAM_CHECK(word.id > 0 && word.descriptor.rows == 1, "InMemoryStorage::write: word ", word.id,
-                 " needs an id > 0 and one descriptor row");
-    ENGRAM_CHECK(word.descriptor.type() == CV_8UC1 || word.descriptor.type() == CV_32FC1,
-                 "InMemoryStorage::write: word ", word.id,
-                 ": descriptor must be CV_8UC1 or CV_32FC1");
-    ENGRAM_CHECK(!words.count(word.id) && batch_words.insert(word.id).second,
-                 "InMemoryStorage::write: word ", word.id, " already exists");
-  }
-  if (batch.new_session) {
-    ENGRAM_CHECK(!sessions.count(batch.new_session->map_id), "InMemoryStorage::write: session ",
-                 batch.new_session->map_id, " already exists");
-  }
-  const auto known = [&](NodeId id) { return nodes.count(id) > 0 || batch_nodes.count(id) > 0; };
-  std::set<std::pair<NodeId, NodeId>> removed;
-  for (const auto& [from, to] : batch.removed_links) {
-    const auto pair = std::minmax(from, to);
-    const auto found = links.find(pair);
-    ENGRAM_CHECK(found != links.end() && found->second.kind != LinkKind::kNeighbor &&
-                     found->second.kind != LinkKind::kMerged && removed.insert(pair).second,
-                 "InMemoryStorage::write: removed link ", from, " -> ", to,
-                 " is not a stored loop closure");
-  }
-  std::set<std::pair<NodeId, NodeId>> batch_links;
-  for (const Link& link : batch.new_links) {
-    ENGRAM_CHECK(known(link.from) && known(link.to), "InMemoryStorage::write: link ", link.from,
-                 " -> ", link.to, " to an unknown node");
-    ENGRAM_CHECK(link.from != link.to, "InMemoryStorage::write: link of node ", link.from,
-                 " with itself");
-    ENGRAM_CHECK((!links.count(pairOf(link)) || removed.count(pairOf(link))) &&
-                     batch_links.insert(pairOf(link)).second,
-                 "InMemoryStorage::write: nodes ", link.from, " and ", link.to,
-                 " are already linked");
-  }
-  for (const NodeStateUpdate& update : batch.node_updates) {
-    ENGRAM_CHECK(known(update.id), "InMemoryStorage::write: update of unknown node ", update.id);
-    const int location = static_cast<int>(update.location);
-    ENGRAM_CHECK(location >= 0 && location <= 2, "InMemoryStorage::write: update of node ",
-                 update.id, ": unknown memory location ", location);
-  }
-  for (const NodeWordsUpdate& update : batch.word_updates) {
-    ENGRAM_CHECK(known(update.id), "InMemoryStorage::write: words of unknown node ", update.id);
-  }
-  for (const NodeWordsUpdate& update : batch.word_updates) {
-    const auto stored = nodes.find(update.id);
-    const std::size_t expected = stored != nodes.end()
-                                     ? stored->second.words.size()
-                                     : std::find_if(batch.new_nodes.begin(), batch.new_nodes.end(),
-                                                    [&](const FrameBatch::NewNode& node) {
-                                                      return node.record.id == update.id;
-                                                    })
-                                           ->record.words.size();
-    ENGRAM_CHECK(update.words.size() == expected, "InMemoryStorage::write: ", update.words.size(),
-                 " words for node ", update.id, " which has ", expected);
-  }
-  if (batch.statistics) {
-    ENGRAM_CHECK(!statistics.count(batch.statistics->frame_index),
-                 "InMemoryStorage::write: statistics of frame ", batch.statistics->frame_index,
-                 " already exist");
-  }
-}
 
 InMemoryStorage::InMemoryStorage() : impl_(std::make_unique<Impl>()) {}
 InMemoryStorage::~InMemoryStorage() = default;
 
 void InMemoryStorage::write(const FrameBatch& batch) {
   Impl& store = *impl_;
-  store.check(batch);
+  checkBatch(batch, store, "InMemoryStorage");
   if (batch.new_session) store.sessions[batch.new_session->map_id] = *batch.new_session;
   for (const WordRecord& word : batch.new_words) {
     store.words[word.id] = WordRecord{word.id, word.descriptor.clone()};
