@@ -103,33 +103,45 @@ cv::Mat transformForPass(const cv::Mat& image, int pass) {
   return result;
 }
 
-constexpr int kStages = 10;
-constexpr std::array<const char*, kStages> kStageNames = {
-    "total",      "features",     "memory",    "likelihood", "posterior",
-    "hypothesis", "verification", "retrieval", "transfer",   "storage"};
-std::array<double, kStages> stageTimes(const engram::StageTimes& t) {
-  return {t.total_ms,      t.features_ms,     t.memory_ms,    t.likelihood_ms, t.posterior_ms,
-          t.hypothesis_ms, t.verification_ms, t.retrieval_ms, t.transfer_ms,   t.storage_ms};
+// The columns: the total, then every stage of process() from the one list of stages.
+constexpr std::size_t kColumns = 1 + engram::kStages.size();
+const std::array<std::string, kColumns>& columnNames() {
+  static const std::array<std::string, kColumns> names = [] {
+    std::array<std::string, kColumns> list;
+    list[0] = "total";
+    for (std::size_t k = 0; k < engram::kStages.size(); ++k) {
+      const std::string name = engram::kStages[k].name;
+      list[k + 1] = name.substr(0, name.size() - 3);  // without "_ms"
+    }
+    return list;
+  }();
+  return names;
+}
+std::array<double, kColumns> stageTimes(const engram::StageTimes& t) {
+  std::array<double, kColumns> times{};
+  times[0] = t.total_ms;
+  for (std::size_t k = 0; k < engram::kStages.size(); ++k) times[k + 1] = t.*engram::kStages[k].time;
+  return times;
 }
 
 struct Bucket {
   std::size_t frames = 0;
-  std::array<double, kStages> sum{};
-  std::array<double, kStages> max{};
+  std::array<double, kColumns> sum{};
+  std::array<double, kColumns> max{};
   std::size_t dictionary_size = 0;  // At the bucket's last frame.
 };
 
 void printTable(const std::map<std::size_t, Bucket>& buckets, std::size_t width) {
   std::printf("%-11s %6s", "wm nodes", "frames");
-  for (const char* name : kStageNames) std::printf(" %17s", name);
+  for (const std::string& name : columnNames()) std::printf(" %17s", name.c_str());
   std::printf(" %10s\n%-18s", "dictionary", "");
-  for (int stage = 0; stage < kStages; ++stage) std::printf(" %8s %8s", "mean", "max");
+  for (std::size_t stage = 0; stage < kColumns; ++stage) std::printf(" %8s %8s", "mean", "max");
   std::printf(" %10s\n", "words");
   for (const auto& [index, bucket] : buckets) {
     const std::string range =
         std::to_string(index * width) + "-" + std::to_string((index + 1) * width - 1);
     std::printf("%-11s %6zu", range.c_str(), bucket.frames);
-    for (int stage = 0; stage < kStages; ++stage) {
+    for (std::size_t stage = 0; stage < kColumns; ++stage) {
       std::printf(" %8.2f %8.2f", bucket.sum[stage] / static_cast<double>(bucket.frames),
                   bucket.max[stage]);
     }
@@ -149,7 +161,7 @@ int run(const Arguments& arguments) {
     csv = std::fopen(arguments.csv_path->c_str(), "w");
     if (csv == nullptr) throw engram::IoError(*arguments.csv_path, "cannot open for writing");
     std::fprintf(csv, "frame,pass,image,wm_size,ltm_size,dictionary_size,words,loop_frame");
-    for (const char* name : kStageNames) std::fprintf(csv, ",%s_ms", name);
+    for (const std::string& name : columnNames()) std::fprintf(csv, ",%s_ms", name.c_str());
     std::fprintf(csv, "\n");
   }
 
@@ -168,10 +180,10 @@ int run(const Arguments& arguments) {
                                              ? nullptr
                                              : rtabmap.memory().node(last.loop_closure_id);
       loop_closures += loop != nullptr ? 1 : 0;
-      const std::array<double, kStages> times = stageTimes(last.times);
+      const std::array<double, kColumns> times = stageTimes(last.times);
       Bucket& bucket = buckets[last.working_memory_size / arguments.bucket];
       ++bucket.frames;
-      for (int stage = 0; stage < kStages; ++stage) {
+      for (std::size_t stage = 0; stage < kColumns; ++stage) {
         bucket.sum[stage] += times[stage];
         bucket.max[stage] = std::max(bucket.max[stage], times[stage]);
       }

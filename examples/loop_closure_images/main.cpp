@@ -155,9 +155,10 @@ class CsvWriter {
     if (file_ == nullptr) throw engram::IoError(*path, "cannot open the CSV file for writing");
     std::fprintf(file_,
                  "frame,pass,node,map_id,words,wm_size,stm_size,ltm_size,dictionary_size,"
-                 "hypothesis_node,hypothesis_value,loop_closure_node,retrieved,transferred,"
-                 "features_ms,memory_ms,likelihood_ms,posterior_ms,hypothesis_ms,verification_ms,retrieval_ms,"
-                 "transfer_ms,storage_ms,total_ms\n");
+                 "hypothesis_node,hypothesis_value,loop_closure_node,retrieved,transferred,");
+    // Every stage of process(), from the one list of stages.
+    for (const engram::Stage& stage : engram::kStages) std::fprintf(file_, "%s,", stage.name);
+    std::fprintf(file_, "total_ms\n");
   }
   ~CsvWriter() {
     if (file_ != nullptr) std::fclose(file_);
@@ -175,9 +176,8 @@ class CsvWriter {
                  static_cast<long long>(result.hypothesis_id), result.hypothesis_value,
                  static_cast<long long>(result.loop_closure_id), result.retrieved.size(),
                  result.transferred.size());
-    std::fprintf(file_, "%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", t.features_ms,
-                 t.memory_ms, t.likelihood_ms, t.posterior_ms, t.hypothesis_ms, t.verification_ms,
-                 t.retrieval_ms, t.transfer_ms, t.storage_ms, t.total_ms);
+    for (const engram::Stage& stage : engram::kStages) std::fprintf(file_, "%.3f,", t.*stage.time);
+    std::fprintf(file_, "%.3f\n", t.total_ms);
   }
 
  private:

@@ -10,6 +10,7 @@
 
 #include "engram/core/ids.hpp"
 #include "engram/core/sensor_data.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/dictionary/visual_dictionary.hpp"
 #include "engram/export.hpp"
 #include "engram/features/feature_extractor.hpp"
@@ -92,22 +93,8 @@ struct ENGRAM_EXPORT RtabmapOptions {
   std::optional<std::string> validate() const;
 };
 
-/// Wall time of each stage of process(), milliseconds.
-struct StageTimes {
-  double features_ms = 0.0;      ///< Keypoints, descriptors, 3D points.
-  double memory_ms = 0.0;        ///< Quantisation, new node, rehearsal, STM -> WM.
-  double odometry_refinement_ms = 0.0;  ///< ICP of the neighbour link (icp_odometry_refinement).
-  double likelihood_ms = 0.0;    ///< Raw and adjusted likelihood over WM.
-  double posterior_ms = 0.0;     ///< Bayes filter update.
-  double hypothesis_ms = 0.0;    ///< Hypothesis selection (Bayes filter thresholds).
-  double verification_ms = 0.0;  ///< Geometric verification of the hypothesis (registration).
-  double optimization_ms = 0.0;  ///< The local map placed and, on a loop closure, optimised.
-  double proximity_ms = 0.0;     ///< Proximity loop closures (ICP, graph check).
-  double retrieval_ms = 0.0;     ///< Nodes brought back from LTM around the hypothesis.
-  double transfer_ms = 0.0;      ///< Nodes moved from WM to LTM.
-  double storage_ms = 0.0;       ///< The frame's batch written to (or queued for) the LTM.
-  double total_ms = 0.0;         ///< The whole call.
-};
+// StageTimes (the wall time of each stage of process()) is in engram/core/stage_times.hpp,
+// included here, so that storage can carry it without depending on the facade.
 
 /// What process() did with one frame.
 struct ProcessResult {

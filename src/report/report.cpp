@@ -64,6 +64,12 @@ TimeSummary summarizeTimes(const std::vector<storage::FrameStatistics>& statisti
   time.p95_ms = percentile(values, 0.95);
   time.p99_ms = percentile(values, 0.99);
   time.max_ms = *std::max_element(values.begin(), values.end());
+  for (const Stage& stage : kStages) {
+    double stage_sum = 0.0;
+    for (const auto& row : statistics) stage_sum += row.*stage.time;
+    time.stage_mean.*stage.time = stage_sum / static_cast<double>(values.size());
+  }
+  time.stage_mean.total_ms = time.mean_ms;
   return time;
 }
 

@@ -45,7 +45,12 @@ std::string toJson(const ReportSummary& s) {
       << ",\n  \"p50_ms\": " << number(s.time.p50_ms)
       << ",\n  \"p95_ms\": " << number(s.time.p95_ms)
       << ",\n  \"p99_ms\": " << number(s.time.p99_ms)
-      << ",\n  \"max_ms\": " << number(s.time.max_ms)
+      << ",\n  \"max_ms\": " << number(s.time.max_ms) << ",\n  \"stage_mean_ms\": {";
+  for (std::size_t k = 0; k < kStages.size(); ++k) {
+    out << (k == 0 ? "" : ", ") << quoted(kStages[k].name) << ": "
+        << number(s.time.stage_mean.*kStages[k].time);
+  }
+  out << "}"
       << ",\n  \"chi2_initial\": " << number(s.chi2_initial)
       << ",\n  \"chi2_final\": " << number(s.chi2_final)
       << ",\n  \"ate_rmse_m\": " << (s.ate_rmse_m ? number(*s.ate_rmse_m) : "null")
@@ -101,6 +106,11 @@ std::string toMarkdown(const ReportSummary& s) {
   } else {
     out << "| ATE RMSE of the global map | no ground truth |\n";
   }
+  // Every stage of process() (engram/core/stage_times.hpp), in the order they run.
+  out.precision(2);
+  out << "\n## Mean time per stage\n\n| stage | ms |\n|---|--:|\n";
+  for (const Stage& stage : kStages)
+    out << "| " << stage.name << " | " << s.time.stage_mean.*stage.time << " |\n";
   out << "\n## Sessions\n\n"
       << "| session | nodes | in WM/STM at the end | local map at its last frame | loop "
          "closures within | loop closures to earlier sessions |\n"

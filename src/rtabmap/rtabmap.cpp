@@ -396,7 +396,8 @@ std::size_t Rtabmap::Impl::localMapSize(NodeId node) const {
   return localMapNodes(node).size();
 }
 
-// One storage batch per frame; the statistics time is the frame's up to this write.
+// One storage batch per frame; the statistics time is the frame's up to this write, its
+// storage time the previous frame's write (StageTimes::storage_ms).
 void Rtabmap::Impl::saveFrame(const SensorData& data, double frame_time_ms, ProcessResult& result) {
   const Stopwatch stopwatch;
   storage::FrameStatistics statistics;
@@ -417,19 +418,16 @@ void Rtabmap::Impl::saveFrame(const SensorData& data, double frame_time_ms, Proc
   statistics.words = static_cast<std::int64_t>(result.words);
   statistics.retrieved = static_cast<std::int64_t>(result.retrieved.size());
   statistics.transferred = static_cast<std::int64_t>(result.transferred.size());
-  statistics.features_ms = result.times.features_ms;
-  statistics.memory_ms = result.times.memory_ms;
-  statistics.likelihood_ms = result.times.likelihood_ms;
-  statistics.posterior_ms = result.times.posterior_ms;
-  statistics.hypothesis_ms = result.times.hypothesis_ms;
-  statistics.verification_ms = result.times.verification_ms;
-  statistics.retrieval_ms = result.times.retrieval_ms;
-  statistics.transfer_ms = result.times.transfer_ms;
+  // Every stage time at once (engram/core/stage_times.hpp); the two this row cannot hold
+  // as they will be are replaced: the write's, still to come, and the total, still running.
+  static_cast<StageTimes&>(statistics) = result.times;
+  statistics.storage_ms = previous_storage_ms;
   statistics.total_ms = frame_time_ms;
   statistics.local_map_size = static_cast<std::int64_t>(localMapSize(result.node_id));
   statistics.time_limit_ms = options.memory.time_limit_ms;
   memory.commitFrame(statistics);
   result.times.storage_ms = stopwatch.elapsedMs();
+  previous_storage_ms = result.times.storage_ms;
 }
 
 Rtabmap::Rtabmap(const RtabmapOptions& options) {

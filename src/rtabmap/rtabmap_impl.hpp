@@ -71,6 +71,8 @@ struct Rtabmap::Impl {
   LocalMap local_map;
   std::size_t frames_processed = 0;
   std::int64_t frame_index = 0;  // over the whole database, for the statistics
+  // The last frame's write, stored with the next frame's statistics (StageTimes::storage_ms).
+  double previous_storage_ms = 0.0;
   double previous_hypothesis_value = 0.0;
   bool closed = false;
   // Localization mode: the optimised poses of every stored node, and the correction of the

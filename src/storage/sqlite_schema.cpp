@@ -139,6 +139,15 @@ ALTER TABLE frame_statistics ADD COLUMN local_map_size INTEGER NOT NULL DEFAULT 
 ALTER TABLE frame_statistics ADD COLUMN time_limit_ms REAL NOT NULL DEFAULT 0;
 )sql";
 
+// Version 5: every stage of process() stored (issue 18) — the four stage times that versions
+// 2 to 4 did not keep, 0 in the rows written before.
+constexpr const char* kMigration5 = R"sql(
+ALTER TABLE frame_statistics ADD COLUMN odometry_refinement_ms REAL NOT NULL DEFAULT 0;
+ALTER TABLE frame_statistics ADD COLUMN optimization_ms REAL NOT NULL DEFAULT 0;
+ALTER TABLE frame_statistics ADD COLUMN proximity_ms REAL NOT NULL DEFAULT 0;
+ALTER TABLE frame_statistics ADD COLUMN storage_ms REAL NOT NULL DEFAULT 0;
+)sql";
+
 constexpr char kSqliteHeader[16] = {'S', 'Q', 'L', 'i', 't', 'e', ' ', 'f',
                                     'o', 'r', 'm', 'a', 't', ' ', '3', '\0'};
 
@@ -272,6 +281,8 @@ const std::vector<Migration>& migrations() {
       {2, "frame statistics, resume state, nodes by location", kMigration2},
       {3, "frame statistics: rejected loop closure, verification time", kMigration3},
       {4, "frame statistics: local-map size, time limit", kMigration4},
+      {5, "frame statistics: odometry refinement, optimization, proximity, storage times",
+       kMigration5},
   };
   return list;
 }

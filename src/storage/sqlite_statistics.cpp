@@ -5,11 +5,14 @@
 #include <cstdint>
 #include <type_traits>
 #include <variant>
+#include <vector>
+
+#include "engram/core/stage_times.hpp"
 
 namespace engram::storage::sqlite {
 namespace {
 
-// FrameStatistics <-> the columns of frame_statistics (migrations 2, 3 and 4), one entry per field,
+// FrameStatistics <-> the columns of frame_statistics (migrations 2 to 5), one entry per field,
 // so that the insert and the select cannot drift apart from each other.
 using StatisticsMember = std::variant<std::int64_t FrameStatistics::*, double FrameStatistics::*,
                                       bool FrameStatistics::*, MapId FrameStatistics::*>;
@@ -17,7 +20,11 @@ struct StatisticsColumn {
   const char* name;
   StatisticsMember member;
 };
-constexpr std::array<StatisticsColumn, 28> kStatisticsColumns = {{
+
+// The fields that are not stage times. The stage times follow, one column per entry of
+// kStages (engram/core/stage_times.hpp) named as the stage, then total_ms: a stage added to
+// the list is written and read without an edit here (its column comes with a migration).
+constexpr std::array<StatisticsColumn, 19> kFrameColumns = {{
     {"frame_index", &FrameStatistics::frame_index},
     {"frame_id", &FrameStatistics::frame_id},
     {"stamp", &FrameStatistics::stamp},
@@ -34,23 +41,26 @@ constexpr std::array<StatisticsColumn, 28> kStatisticsColumns = {{
     {"words", &FrameStatistics::words},
     {"retrieved", &FrameStatistics::retrieved},
     {"transferred", &FrameStatistics::transferred},
-    {"features_ms", &FrameStatistics::features_ms},
-    {"memory_ms", &FrameStatistics::memory_ms},
-    {"likelihood_ms", &FrameStatistics::likelihood_ms},
-    {"posterior_ms", &FrameStatistics::posterior_ms},
-    {"hypothesis_ms", &FrameStatistics::hypothesis_ms},
-    {"retrieval_ms", &FrameStatistics::retrieval_ms},
-    {"transfer_ms", &FrameStatistics::transfer_ms},
-    {"total_ms", &FrameStatistics::total_ms},
     {"rejected_loop_closure_id", &FrameStatistics::rejected_loop_closure_id},
-    {"verification_ms", &FrameStatistics::verification_ms},
     {"local_map_size", &FrameStatistics::local_map_size},
     {"time_limit_ms", &FrameStatistics::time_limit_ms},
 }};
 
+const std::vector<StatisticsColumn>& statisticsColumns() {
+  static const std::vector<StatisticsColumn> columns = [] {
+    std::vector<StatisticsColumn> list(kFrameColumns.begin(), kFrameColumns.end());
+    for (const Stage& stage : kStages) {
+      list.push_back({stage.name, static_cast<double FrameStatistics::*>(stage.time)});
+    }
+    list.push_back({"total_ms", static_cast<double FrameStatistics::*>(&StageTimes::total_ms)});
+    return list;
+  }();
+  return columns;
+}
+
 std::string columnList() {
   std::string list;
-  for (const StatisticsColumn& column : kStatisticsColumns) {
+  for (const StatisticsColumn& column : statisticsColumns()) {
     list += (list.empty() ? "" : ", ") + std::string(column.name);
   }
   return list;
@@ -61,7 +71,7 @@ std::string columnList() {
 const std::string& insertStatisticsSql() {
   static const std::string sql = [] {
     std::string values;
-    for (std::size_t i = 1; i <= kStatisticsColumns.size(); ++i) {
+    for (std::size_t i = 1; i <= statisticsColumns().size(); ++i) {
       values += (i == 1 ? "?" : ", ?") + std::to_string(i);
     }
     return "INSERT INTO frame_statistics (" + columnList() + ") VALUES (" + values + ")";
@@ -76,7 +86,7 @@ const std::string& selectStatisticsSql() {
 }
 
 void bindStatistics(Statement& insert, const FrameStatistics& statistics) {
-  for (std::size_t i = 0; i < kStatisticsColumns.size(); ++i) {
+  for (std::size_t i = 0; i < statisticsColumns().size(); ++i) {
     const int index = static_cast<int>(i) + 1;
     std::visit(
         [&](auto member) {
@@ -87,13 +97,13 @@ void bindStatistics(Statement& insert, const FrameStatistics& statistics) {
             insert.bindInteger(index, static_cast<std::int64_t>(statistics.*member));
           }
         },
-        kStatisticsColumns[i].member);
+        statisticsColumns()[i].member);
   }
 }
 
 FrameStatistics readStatistics(const Statement& query) {
   FrameStatistics row;
-  for (std::size_t i = 0; i < kStatisticsColumns.size(); ++i) {
+  for (std::size_t i = 0; i < statisticsColumns().size(); ++i) {
     const int column = static_cast<int>(i);
     std::visit(
         [&](auto member) {
@@ -106,7 +116,7 @@ FrameStatistics readStatistics(const Statement& query) {
             row.*member = static_cast<Value>(query.integer(column));
           }
         },
-        kStatisticsColumns[i].member);
+        statisticsColumns()[i].member);
   }
   return row;
 }

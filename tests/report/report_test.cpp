@@ -8,10 +8,13 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "engram/core/errors.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/io/tum_rgbd.hpp"
 #include "engram/rtabmap.hpp"
 #include "engram/sim/world.hpp"
@@ -105,6 +108,20 @@ TEST(WriteReport, WritesEveryFigureAndASummaryThatAgreesWithTheDatabase) {
     EXPECT_NE(json.find(key), std::string::npos) << key << " in " << json;
   }
   EXPECT_NE(contents(out / "summary.md").find("| sessions | 2 |"), std::string::npos);
+
+  // Every stage of process() is reported: its mean over the stored frames.
+  const std::vector<storage::FrameStatistics> rows = storage.statistics();
+  for (const Stage& stage : kStages) {
+    double sum = 0.0;
+    for (const storage::FrameStatistics& row : rows) sum += row.*stage.time;
+    EXPECT_NEAR(summary.time.stage_mean.*stage.time, sum / static_cast<double>(rows.size()), 1e-9)
+        << stage.name;
+    EXPECT_NE(json.find("\"" + std::string(stage.name) + "\": "), std::string::npos) << stage.name;
+    EXPECT_NE(contents(out / "summary.md").find("| " + std::string(stage.name) + " | "),
+              std::string::npos)
+        << stage.name;
+  }
+  EXPECT_GT(summary.time.stage_mean.features_ms, 0.0) << "the simulated frames have images";
 }
 
 // A database written directly with known links: session 1 (nodes 1-20, 1 m apart along y = 0,

@@ -10,10 +10,12 @@
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
 #include "engram/core/errors.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/storage/async_storage.hpp"
 #include "engram/storage/sqlite_storage.hpp"
 #include "test_data.hpp"
@@ -159,6 +161,26 @@ TEST(Rtabmap, EveryFrameIsWrittenToTheLongTermMemory) {
   EXPECT_EQ(statistics[2].frame_id, 3);
   EXPECT_GE(statistics[2].total_ms, 0.0);
   EXPECT_EQ(rtabmap.storage().describe(), "memory");
+}
+
+// The stored row carries every stage time of the frame's result (engram/core/stage_times.hpp),
+// but storage_ms, which is the previous frame's write (a row cannot time its own write).
+TEST(Rtabmap, EveryStageTimeIsStoredWithTheFrame) {
+  Rtabmap rtabmap;
+  std::vector<ProcessResult> results;
+  for (int i = 1; i <= 3; ++i) results.push_back(rtabmap.process(makeFrame(i)));
+  const std::vector<storage::FrameStatistics> statistics = rtabmap.storage().statistics();
+  ASSERT_EQ(statistics.size(), 3U);
+  for (std::size_t frame = 0; frame < 3; ++frame) {
+    for (const Stage& stage : kStages) {
+      const double expected = stage.time == &StageTimes::storage_ms
+                                  ? (frame == 0 ? 0.0 : results[frame - 1].times.storage_ms)
+                                  : results[frame].times.*stage.time;
+      EXPECT_EQ(statistics[frame].*stage.time, expected) << "frame " << frame << " " << stage.name;
+    }
+    // The row's total stops at the write; the result's includes it.
+    EXPECT_LE(statistics[frame].total_ms, results[frame].times.total_ms) << frame;
+  }
 }
 
 TEST(Rtabmap, ProcessAfterCloseIsALogicErrorAndCloseIsIdempotent) {

@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "engram/core/errors.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/features/feature_extractor.hpp"
 #include "engram/storage/async_storage.hpp"
 #include "sqlite_codec.hpp"
@@ -157,9 +158,9 @@ TEST(SqliteStorage, CreatesANewDatabaseWithTheCurrentSchema) {
     EXPECT_FALSE(storage.readOnly());
     EXPECT_EQ(scalar(path, "PRAGMA journal_mode"), "wal");
   }
-  EXPECT_EQ(SqliteStorage::currentSchemaVersion(), 4);
+  EXPECT_EQ(SqliteStorage::currentSchemaVersion(), 5);
   EXPECT_EQ(scalar(path, "PRAGMA application_id"), std::to_string(sqlite::kApplicationId));
-  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "4");
+  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "5");
   std::vector<std::string> objects;
   for (const auto& row : sqlite::queryRows(path, "SELECT name FROM sqlite_master ORDER BY name")) {
     objects.push_back(row[0]);
@@ -185,9 +186,14 @@ TEST(SqliteStorage, StatisticsTableHasOneColumnPerField) {
       "hypothesis_value", "loop_closure_id", "rehearsal_merged", "wm_size", "stm_size", "ltm_size",
       "dictionary_size", "words", "retrieved", "transferred", "features_ms", "memory_ms",
       "likelihood_ms", "posterior_ms", "hypothesis_ms", "retrieval_ms", "transfer_ms", "total_ms",
-      "rejected_loop_closure_id", "verification_ms", "local_map_size", "time_limit_ms"};
+      "rejected_loop_closure_id", "verification_ms", "local_map_size", "time_limit_ms",
+      "odometry_refinement_ms", "optimization_ms", "proximity_ms", "storage_ms"};
   // clang-format on
   EXPECT_EQ(columns, expected);
+  // Every stage of process() (engram/core/stage_times.hpp) has its column.
+  for (const Stage& stage : kStages) {
+    EXPECT_NE(std::find(columns.begin(), columns.end(), stage.name), columns.end()) << stage.name;
+  }
 }
 
 TEST(SqliteStorage, AdoptsAnEmptyFileAndRefusesAMissingFolder) {
@@ -298,7 +304,7 @@ TEST(SqliteStorage, MigratesAVersion1DatabaseKeepingItsData) {
   }
 
   SqliteStorage storage(path);
-  EXPECT_EQ(storage.schemaVersion(), 4);
+  EXPECT_EQ(storage.schemaVersion(), 5);
   EXPECT_EQ(storage.nodeCount(), 2);
   EXPECT_EQ(storage.wordCount(), 1);
   const std::optional<NodeRecord> node = storage.loadNode(1);
@@ -321,7 +327,7 @@ TEST(SqliteStorage, MigratesAVersion1DatabaseKeepingItsData) {
   EXPECT_EQ(storage.nodesIn(MemoryLocation::kWorking), std::vector<NodeId>{1});
   EXPECT_EQ(storage.sessions().size(), 1U);
   EXPECT_TRUE(storage.statistics().empty());
-  FrameBatch batch;  // what versions 2, 3 and 4 add works
+  FrameBatch batch;  // what versions 2 to 5 add works
   batch.statistics = FrameStatistics{};
   batch.statistics->frame_index = 1;
   batch.statistics->rejected_loop_closure_id = 2;
@@ -335,7 +341,7 @@ TEST(SqliteStorage, MigratesAVersion1DatabaseKeepingItsData) {
   EXPECT_EQ(storage.statistics()[0].verification_ms, 1.25);
   EXPECT_EQ(storage.statistics()[0].local_map_size, 2);
   EXPECT_EQ(storage.statistics()[0].time_limit_ms, 700.0);
-  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "4");
+  EXPECT_EQ(scalar(path, "PRAGMA user_version"), "5");
   EXPECT_EQ(scalar(path, "SELECT count(*) FROM sqlite_master WHERE name = 'nodes_location'"), "1");
   EXPECT_THROW(sqlite::createDatabaseAtVersion(folder.file("v0.db"), 0), LogicError);
   EXPECT_THROW(sqlite::createDatabaseAtVersion(path, 1), LogicError);  // not a new file
@@ -351,7 +357,7 @@ TEST(SqliteStorage, MigratesAVersion2DatabaseKeepingItsStatistics) {
       "INSERT INTO frame_statistics VALUES (1, 7, 0.5, 1, 0, 3, 0.25, 3, 0, 5, 1, 0, 400, "
       "390, 0, 0, 10.0, 2.0, 1.0, 0.5, 0.25, 0.0, 0.0, 14.0)");
   SqliteStorage storage(path);
-  EXPECT_EQ(storage.schemaVersion(), 4);
+  EXPECT_EQ(storage.schemaVersion(), 5);
   const std::vector<FrameStatistics> rows = storage.statistics();
   ASSERT_EQ(rows.size(), 1U);
   EXPECT_EQ(rows[0].frame_id, 7);
@@ -373,7 +379,7 @@ TEST(SqliteStorage, MigratesAVersion3DatabaseKeepingItsStatistics) {
       "INSERT INTO frame_statistics VALUES (1, 7, 0.5, 1, 0, 3, 0.25, 3, 0, 5, 1, 0, 400, "
       "390, 0, 0, 10.0, 2.0, 1.0, 0.5, 0.25, 0.0, 0.0, 14.0, 2, 1.5)");
   SqliteStorage storage(path);
-  EXPECT_EQ(storage.schemaVersion(), 4);
+  EXPECT_EQ(storage.schemaVersion(), 5);
   const std::vector<FrameStatistics> rows = storage.statistics();
   ASSERT_EQ(rows.size(), 1U);
   EXPECT_EQ(rows[0].rejected_loop_closure_id, 2);
@@ -381,6 +387,56 @@ TEST(SqliteStorage, MigratesAVersion3DatabaseKeepingItsStatistics) {
   EXPECT_EQ(rows[0].total_ms, 14.0);
   EXPECT_EQ(rows[0].local_map_size, 0);
   EXPECT_EQ(rows[0].time_limit_ms, 0.0);
+}
+
+TEST(SqliteStorage, MigratesAVersion4DatabaseKeepingItsStatistics) {
+  const engram::testing::TemporaryDirectory folder;
+  const std::string path = folder.file("v4.db");
+  sqlite::createDatabaseAtVersion(path, 4);
+  // A frame statistics row as a version-4 library wrote it (28 columns).
+  sqlite::executeSql(
+      path,
+      "INSERT INTO frame_statistics VALUES (1, 7, 0.5, 1, 0, 3, 0.25, 3, 0, 5, 1, 0, 400, "
+      "390, 0, 0, 10.0, 2.0, 1.0, 0.5, 0.25, 0.125, 0.0625, 14.0, 2, 1.5, 6, 700.0)");
+  const std::string version_4_bytes = readBytes(path);
+  {
+    SqliteStorageOptions read_only;
+    read_only.read_only = true;  // read-only cannot migrate: refused, file untouched
+    EXPECT_THROW(SqliteStorage(path, read_only), IoError);
+    EXPECT_TRUE(readBytes(path) == version_4_bytes);
+  }
+  {
+    SqliteStorage storage(path);
+    EXPECT_EQ(storage.schemaVersion(), 5);
+    const std::vector<FrameStatistics> rows = storage.statistics();
+    ASSERT_EQ(rows.size(), 1U);
+    EXPECT_EQ(rows[0].frame_id, 7);
+    EXPECT_EQ(rows[0].features_ms, 10.0);
+    EXPECT_EQ(rows[0].retrieval_ms, 0.125);
+    EXPECT_EQ(rows[0].transfer_ms, 0.0625);
+    EXPECT_EQ(rows[0].total_ms, 14.0);
+    EXPECT_EQ(rows[0].verification_ms, 1.5);
+    EXPECT_EQ(rows[0].local_map_size, 6);
+    EXPECT_EQ(rows[0].time_limit_ms, 700.0);
+    EXPECT_EQ(rows[0].odometry_refinement_ms, 0.0);  // unknown before version 5
+    EXPECT_EQ(rows[0].optimization_ms, 0.0);
+    EXPECT_EQ(rows[0].proximity_ms, 0.0);
+    EXPECT_EQ(rows[0].storage_ms, 0.0);
+    FrameBatch batch;  // a row of the new version beside the migrated one
+    batch.statistics = FrameStatistics{};
+    batch.statistics->frame_index = 2;
+    batch.statistics->proximity_ms = 3.25;
+    batch.statistics->storage_ms = 0.5;
+    storage.write(batch);
+  }
+  SqliteStorageOptions read_only;  // migrated: now it opens read-only
+  read_only.read_only = true;
+  const SqliteStorage storage(path, read_only);
+  const std::vector<FrameStatistics> rows = storage.statistics();
+  ASSERT_EQ(rows.size(), 2U);
+  EXPECT_EQ(rows[0].total_ms, 14.0);
+  EXPECT_EQ(rows[1].proximity_ms, 3.25);
+  EXPECT_EQ(rows[1].storage_ms, 0.5);
 }
 
 TEST(SqliteStorage, RefusesFilesThatAreNotEngramDatabases) {

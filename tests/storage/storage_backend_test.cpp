@@ -16,6 +16,7 @@
 #include <opencv2/core.hpp>
 
 #include "engram/core/errors.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/storage/async_storage.hpp"
 #include "engram/storage/sqlite_storage.hpp"
 #include "engram/storage/storage.hpp"
@@ -598,6 +599,27 @@ TYPED_TEST(StorageBackendTest, StatisticsComeInFrameOrder) {
   for (std::size_t i = 0; i < rows.size(); ++i) {
     expectSameStatistics(makeStatistics(static_cast<std::int64_t>(i) + 1), rows[i]);
   }
+}
+
+// Every stage of process() (engram/core/stage_times.hpp), each with its own value, comes back
+// in its own field, and the total too.
+TYPED_TEST(StorageBackendTest, EveryStageTimeRoundTrips) {
+  FrameStatistics written = makeStatistics(1);
+  double value = 0.5;
+  for (const Stage& stage : kStages) {
+    written.*stage.time = value;
+    value *= 2.0;  // distinct, exact in binary
+  }
+  written.total_ms = value;
+  FrameBatch batch;
+  batch.statistics = written;
+  this->write(batch);
+  const std::vector<FrameStatistics> rows = this->storage().statistics();
+  ASSERT_EQ(rows.size(), 1U);
+  for (const Stage& stage : kStages)
+    EXPECT_EQ(rows[0].*stage.time, written.*stage.time) << stage.name;
+  EXPECT_EQ(rows[0].total_ms, value);
+  expectSameStatistics(written, rows[0]);
 }
 
 TYPED_TEST(StorageBackendTest, ResumeStateIsReplaced) {

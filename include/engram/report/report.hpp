@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engram/core/ids.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/export.hpp"
 #include "engram/graph/optimizer.hpp"
 #include "engram/maps/occupancy_grid_builder.hpp"
@@ -49,6 +50,9 @@ struct SessionSummary {
 struct TimeSummary {
   std::size_t frames = 0;
   double mean_ms = 0.0, p50_ms = 0.0, p95_ms = 0.0, p99_ms = 0.0, max_ms = 0.0;
+  /// Mean over the frames of each stage of kStages (engram/core/stage_times.hpp), and of
+  /// total_ms; 0 for a stage a database older than schema version 5 did not store.
+  StageTimes stage_mean;
 };
 
 struct ReportSummary {
@@ -91,7 +95,7 @@ struct ReportSummary {
 ///   lines between the two nodes (the paper's loop-closure figure);
 /// - occupancy.png and occupancy.pgm/.yaml (map_server) of the global map's laser scans;
 /// - cloud.ply of the global map's depth (when options.write_cloud);
-/// - summary.md and summary.json.
+/// - summary.md and summary.json (with the mean time of every stage of kStages).
 /// Throws InvalidOptionsError, IoError naming a file that cannot be written.
 ENGRAM_EXPORT ReportSummary writeReport(const storage::Storage& storage, const std::string& folder,
                                         const ReportOptions& options = {});

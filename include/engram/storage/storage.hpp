@@ -17,6 +17,7 @@
 #include "engram/core/ids.hpp"
 #include "engram/core/link.hpp"
 #include "engram/core/sensor_data.hpp"
+#include "engram/core/stage_times.hpp"
 #include "engram/export.hpp"
 
 namespace engram::storage {
@@ -83,8 +84,12 @@ struct SessionRecord {
   double started_at = 0.0;  ///< Wall-clock time (seconds since the Unix epoch) of its start.
 };
 
-/// What one frame did, for reports drawn from a database alone (notes section 7).
-struct FrameStatistics {
+/// What one frame did, for reports drawn from a database alone (notes section 7). The stage
+/// times are the frame's ProcessResult::times (every stage of kStages, schema version 5 for
+/// odometry_refinement_ms, optimization_ms, proximity_ms and storage_ms, 0 in older rows;
+/// verification_ms is version 3), except two: total_ms is the frame's time up to its own
+/// write, and storage_ms the write of the frame before it (see StageTimes::storage_ms).
+struct FrameStatistics : StageTimes {
   std::int64_t frame_index = 0;  ///< 1-based over the whole database (all sessions).
   std::int64_t frame_id = 0;     ///< SensorData::id.
   double stamp = 0.0;
@@ -103,20 +108,11 @@ struct FrameStatistics {
   std::int64_t words = 0;
   std::int64_t retrieved = 0;
   std::int64_t transferred = 0;
-  double features_ms = 0.0;
-  double memory_ms = 0.0;
-  double likelihood_ms = 0.0;
-  double posterior_ms = 0.0;
-  double hypothesis_ms = 0.0;
-  double verification_ms = 0.0;  ///< Schema version 3; 0 in older rows.
   /// Nodes in RAM (WM and STM) connected to the frame's node through links: the local map
   /// (schema version 4; 0 in older rows).
   std::int64_t local_map_size = 0;
   /// The time limit T in force for the frame, ms, 0 when none (schema version 4).
   double time_limit_ms = 0.0;
-  double retrieval_ms = 0.0;
-  double transfer_ms = 0.0;
-  double total_ms = 0.0;
 };
 
 /// The state a Memory needs to resume where it stopped, written when it closes.
@@ -161,9 +157,12 @@ class ENGRAM_EXPORT Storage {
  public:
   virtual ~Storage();
 
-  /// Applies the batch atomically. Rules (checked): new nodes, words and sessions do not
-  /// exist yet; updated nodes and both ends of new links exist (in the store or in the batch);
-  /// a pair of nodes has at most one link.
+  /// Applies the batch atomically. Rules (checked, the same for every backend): new nodes,
+  /// words, sessions and statistics do not exist yet; new nodes are valid
+  /// (NodeRecord::validate) with images of SensorData's types; words have one descriptor row
+  /// of CV_8UC1 or CV_32FC1; removed links are stored loop closures; updated nodes and both
+  /// ends of new links exist (in the store or in the batch); a pair of nodes has at most one
+  /// link; a word update has one word per feature of its node.
   virtual void write(const FrameBatch& batch) = 0;
   /// Waits until every write() issued so far is applied (a no-op for synchronous storages).
   virtual void flush() {}
