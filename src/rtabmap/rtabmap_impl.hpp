@@ -49,6 +49,8 @@ struct Rtabmap::Impl {
   Localizer localizer;
   std::size_t frames_processed = 0;
   std::int64_t frame_index = 0;  // over the whole database, for the statistics
+  // The last frame's write, stored with the next frame's statistics (StageTimes::storage_ms).
+  double previous_storage_ms = 0.0;
   bool closed = false;
 
  private:

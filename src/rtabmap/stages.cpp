@@ -207,7 +207,8 @@ void Rtabmap::Impl::transferToLongTermMemory(FrameContext& frame, double frame_t
   frame.times.transfer_ms = stopwatch.elapsedMs();
 }
 
-// One storage batch per frame; the statistics time is the frame's up to this write.
+// One storage batch per frame; the statistics time is the frame's up to this write, its
+// storage time the previous frame's write (StageTimes::storage_ms).
 void Rtabmap::Impl::saveFrame(FrameContext& frame, double frame_time_ms) {
   const Stopwatch stopwatch;
   const CandidateOutcome outcome = outcomeOf(frame);
@@ -229,20 +230,17 @@ void Rtabmap::Impl::saveFrame(FrameContext& frame, double frame_time_ms) {
   statistics.words = static_cast<std::int64_t>(frame.features.keypoints.size());
   statistics.retrieved = static_cast<std::int64_t>(frame.retrieved.size());
   statistics.transferred = static_cast<std::int64_t>(frame.transferred.size());
-  statistics.features_ms = frame.times.features_ms;
-  statistics.memory_ms = frame.times.memory_ms;
-  statistics.likelihood_ms = frame.times.likelihood_ms;
-  statistics.posterior_ms = frame.times.posterior_ms;
-  statistics.hypothesis_ms = frame.times.hypothesis_ms;
-  statistics.verification_ms = frame.times.verification_ms;
-  statistics.retrieval_ms = frame.times.retrieval_ms;
-  statistics.transfer_ms = frame.times.transfer_ms;
+  // Every stage time at once (engram/core/stage_times.hpp); the two this row cannot hold
+  // as they will be are replaced: the write's, still to come, and the total, still running.
+  static_cast<StageTimes&>(statistics) = frame.times;
+  statistics.storage_ms = previous_storage_ms;
   statistics.total_ms = frame_time_ms;
   statistics.local_map_size =
       static_cast<std::int64_t>(loop_closures.localMapNodes(frame.update.node_id).size());
   statistics.time_limit_ms = options.memory.time_limit_ms;
   memory.commitFrame(statistics);
   frame.times.storage_ms = stopwatch.elapsedMs();
+  previous_storage_ms = frame.times.storage_ms;
 }
 
 ProcessResult Rtabmap::Impl::finishFrame(FrameContext& frame, double frame_time_ms) {
