@@ -6,11 +6,23 @@ project(EngramExamples LANGUAGES CXX)
 if(NOT TARGET engram::engram)
   find_package(Engram 0.1 REQUIRED)
 endif()
+# The tools' command lines and JSON output (Debian: libcli11-dev, nlohmann-json3-dev). Tools
+# only: the library itself depends on neither.
+find_package(CLI11 2.1 CONFIG REQUIRED)
+find_package(nlohmann_json 3.11 CONFIG REQUIRED)
+
+# engram_tools: what the tools share (flags, the options table as flags, JSON, progress).
+add_library(engram_tools STATIC common/command_line.cpp common/tool_output.cpp)
+target_include_directories(engram_tools PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/common")
+target_link_libraries(engram_tools PUBLIC engram::engram CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(TARGET engram_project_options)
+  target_link_libraries(engram_tools PRIVATE engram_project_options)
+endif()
 
 # engram_add_example(<folder> <executable>) builds examples/<folder>/main.cpp.
 function(engram_add_example folder executable)
   add_executable(${executable} ${folder}/main.cpp)
-  target_link_libraries(${executable} PRIVATE engram::engram)
+  target_link_libraries(${executable} PRIVATE engram::engram engram_tools)
   if(TARGET engram_project_options)
     target_link_libraries(${executable} PRIVATE engram_project_options)
   endif()

@@ -11,6 +11,7 @@ packages=(
   libsqlite3-dev
   libgtest-dev
   zlib1g-dev libbz2-dev
+  libcli11-dev nlohmann-json3-dev  # the example tools' flags and JSON output
 )
 # Optional, for the benchmarks only.
 optional_packages=(libbenchmark-dev)

@@ -4,7 +4,7 @@
 add_executable(engram-benchmark-registration main.cpp)
 target_include_directories(engram-benchmark-registration PRIVATE
   "${CMAKE_CURRENT_SOURCE_DIR}/../../tests/testing")
-target_link_libraries(engram-benchmark-registration PRIVATE engram::engram)
+target_link_libraries(engram-benchmark-registration PRIVATE engram::engram engram_tools)
 if(TARGET engram_project_options)
   target_link_libraries(engram-benchmark-registration PRIVATE engram_project_options)
 endif()

@@ -10,7 +10,9 @@
 
 #include <unistd.h>
 
-#include "../common/realtime_allocator.hpp"
+#include "command_line.hpp"
+#include "realtime_allocator.hpp"
+#include "tool_output.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -27,11 +29,9 @@
 namespace {
 
 constexpr int kExitIoError = 1;
-constexpr int kExitUsageError = 2;
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using engram_tools::Json;
+using engram_tools::UsageError;
 
 struct Arguments {
   std::string path;
@@ -45,87 +45,39 @@ struct Arguments {
   engram::RtabmapOptions options;
 };
 
-void printUsage() {
-  std::printf(
-      "usage: engram-lcd [options] PATH   (PATH: folder of images, natural order, or a video)\n"
-      "  --rate HZ           frame rate used for stamps (default 1)\n"
-      "  -q                  no per-frame lines\n"
-      "  --gt MATRIX         score against a ground-truth image (lcd/*_GT.bmp)\n"
-      "  --json              print one JSON object with the results at the end\n"
-      "  --csv FILE          write one line per frame (times, memory sizes, decisions)\n"
-      "  --repeat N          process the sequence N times, as a robot going round a loop\n"
-      "  --db FILE           keep the map in this SQLite database (created, or continued\n"
-      "                      as a new session); without it the LTM lives in RAM\n"
-      "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
-      "  --wm-budget N       keep at most N nodes in the working memory (0: no budget)\n"
-      "  --config FILE.ini   read options from an INI file (see --print-options)\n"
-      "  --NAME VALUE        set any option by its command-line name (after --config)\n"
-      "  --print-options     print every option with its value and exit\n");
-}
-
-double parseRate(const std::string& text) {
-  char* end = nullptr;
-  const double rate = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0') throw UsageError("--rate: '" + text + "' is not a number");
-  return rate;
-}
-
-int parseRepeat(const std::string& text) {
-  char* end = nullptr;
-  const long value = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || value < 1 || value > 1000000) {
-    throw UsageError("--repeat: '" + text + "' is not an integer in [1, 1000000]");
-  }
-  return static_cast<int>(value);
-}
-
 // Options are applied in order: defaults, --config, then each --NAME VALUE.
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
-  std::optional<std::string> config_path;
-  std::vector<std::pair<std::string, std::string>> settings;
-  for (int index = 1; index < argc; ++index) {
-    const std::string argument = argv[index];
-    const auto value = [&]() -> std::string {
-      if (index + 1 >= argc) throw UsageError("missing value after " + argument);
-      return argv[++index];
-    };
-    if (argument == "-h" || argument == "--help") {
-      printUsage();
-      std::exit(0);
-    } else if (argument == "-q") {
-      arguments.quiet = true;
-    } else if (argument == "--json") {
-      arguments.json = true;
-    } else if (argument == "--print-options") {
-      arguments.print_options = true;
-    } else if (argument == "--rate") {
-      arguments.source.rate_hz = parseRate(value());
-    } else if (argument == "--gt") {
-      arguments.ground_truth_path = value();
-    } else if (argument == "--config") {
-      config_path = value();
-    } else if (argument == "--csv") {
-      arguments.csv_path = value();
-    } else if (argument == "--repeat") {
-      arguments.repeat = parseRepeat(value());
-    } else if (argument == "--db") {  // Short names of the options this tool is about.
-      settings.emplace_back("--database-path", value());
-    } else if (argument == "--wm-budget") {
-      settings.emplace_back("--working-memory-budget", value());
-    } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
-      settings.emplace_back(argument, value());
-    } else if (argument.size() > 1 && argument[0] == '-') {
-      throw UsageError("unknown option " + argument + " (see --help and --print-options)");
-    } else if (arguments.path.empty()) {
-      arguments.path = argument;
-    } else {
-      throw UsageError("more than one PATH: '" + arguments.path + "' and '" + argument + "'");
-    }
-  }
-  if (config_path) arguments.options = engram::readOptionsIni(*config_path);
-  for (const auto& [name, text] : settings) engram::setOption(arguments.options, name, text);
-  engram::requireValid(arguments.options);
+  CLI::App app("Appearance-based loop closure detection over a folder of images (natural order) "
+               "or a video, optionally scored against a ground-truth matrix.",
+               "engram-lcd");
+  engram_tools::configureApp(app);
+  std::string ground_truth_path, csv_path;
+  app.add_option("PATH", arguments.path, "folder of images, natural order, or a video");
+  app.add_option("--rate", arguments.source.rate_hz, "frame rate used for stamps (default 1)")
+      ->type_name("HZ");
+  app.add_flag("-q", arguments.quiet, "no per-frame lines (they go to stderr)");
+  app.add_option("--gt", ground_truth_path, "score against a ground-truth image (lcd/*_GT.bmp)")
+      ->type_name("MATRIX");
+  app.add_flag("--json", arguments.json, "print one JSON object with the results at the end");
+  app.add_option("--csv", csv_path, "write one line per frame (times, memory sizes, decisions)")
+      ->type_name("FILE");
+  app.add_option("--repeat", arguments.repeat,
+                 "process the sequence N times, as a robot going round a loop")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1000000));
+  // Short names of the options this tool is about.
+  const engram_tools::MappingOptionFlags mapping(
+      app, {{"--db", "--database-path",
+             "keep the map in this SQLite database (created, or continued as a new session); "
+             "without it the LTM lives in RAM"},
+            {"--wm-budget", "--working-memory-budget",
+             "keep at most N nodes in the working memory (0: no budget)"}});
+  engram_tools::parseOrExit(app, argc, argv);
+  if (!ground_truth_path.empty()) arguments.ground_truth_path = ground_truth_path;
+  if (!csv_path.empty()) arguments.csv_path = csv_path;
+  arguments.print_options = mapping.printOptionsRequested();
+  arguments.options = mapping.resolve();
   if (arguments.path.empty() && !arguments.print_options) throw UsageError("missing PATH");
   return arguments;
 }
@@ -232,9 +184,9 @@ RunSummary run(const Arguments& arguments) {
       summary.times_ms.push_back(result.times.total_ms);
       summary.last = result;
       csv.write(summary.detections.size(), pass + 1, result);
-      if (!arguments.quiet) {
+      if (!arguments.quiet) {  // progress: stderr, so that --json's stdout stays parseable
         const std::string loop_text = loop_frame ? std::to_string(*loop_frame + 1) : "-";
-        std::printf(
+        std::fprintf(stderr, 
             "frame %4zu  node %4lld  words %4zu  wm %4zu  ltm %4zu  hyp %4lld %.4f  loop %4s  %6.1f ms\n",
             summary.detections.size(), static_cast<long long>(result.node_id), result.words,
             result.working_memory_size, result.long_term_memory_size,
@@ -293,24 +245,34 @@ TimeSummary summarizeTimes(const std::vector<double>& times) {
   return summary;
 }
 
+// Numbers rounded as the tool has always printed them: 6 decimals for the scores, 3 for the
+// times.
 void printJson(const RunSummary& summary, const TimeSummary& times,
                const std::optional<engram::eval::PrecisionSweep>& sweep,
                const std::optional<engram::eval::LoopClosureScore>& score) {
-  std::printf("{\"frames\": %zu, \"loop_closures\": %zu, \"words\": %zu, ",
-              summary.detections.size(), summary.loop_closures, summary.last.dictionary_size);
-  std::printf("\"map_id\": %d, \"sessions\": %zu, \"wm_size\": %zu, \"ltm_size\": %zu, ",
-              summary.last.map_id, summary.sessions, summary.last.working_memory_size,
-              summary.last.long_term_memory_size);
+  using engram_tools::roundedToDecimals;
+  Json json;
+  json["frames"] = summary.detections.size();
+  json["loop_closures"] = summary.loop_closures;
+  json["words"] = summary.last.dictionary_size;
+  json["map_id"] = summary.last.map_id;
+  json["sessions"] = summary.sessions;
+  json["wm_size"] = summary.last.working_memory_size;
+  json["ltm_size"] = summary.last.long_term_memory_size;
   if (score) {  // Scoring keys only with --gt.
-    std::printf("\"loop_images\": %zu, \"tp\": %zu, \"fp\": %zu, \"precision\": %.6f, ",
-                score->loop_frames, score->true_positives, score->false_positives,
-                score->precision);
-    std::printf("\"recall\": %.6f, \"recall_at_100_precision\": %.6f, ", score->recall,
-                sweep->score.recall);
-    std::printf("\"threshold_at_100_precision\": %.17g, ", sweep->threshold);
+    json["loop_images"] = score->loop_frames;
+    json["tp"] = score->true_positives;
+    json["fp"] = score->false_positives;
+    json["precision"] = roundedToDecimals(score->precision, 6);
+    json["recall"] = roundedToDecimals(score->recall, 6);
+    json["recall_at_100_precision"] = roundedToDecimals(sweep->score.recall, 6);
+    json["threshold_at_100_precision"] = sweep->threshold;
   }
-  std::printf("\"mean_ms\": %.3f, \"p50_ms\": %.3f, \"p95_ms\": %.3f, \"max_ms\": %.3f}\n",
-              times.mean_ms, times.p50_ms, times.p95_ms, times.max_ms);
+  json["mean_ms"] = roundedToDecimals(times.mean_ms, 3);
+  json["p50_ms"] = roundedToDecimals(times.p50_ms, 3);
+  json["p95_ms"] = roundedToDecimals(times.p95_ms, 3);
+  json["max_ms"] = roundedToDecimals(times.max_ms, 3);
+  std::printf("%s\n", engram_tools::formatJsonLine(json).c_str());
 }
 
 void report(const Arguments& arguments,
@@ -364,11 +326,11 @@ int main(int argc, char** argv) {
     report(arguments, ground_truth, run(arguments));
     return 0;
   } catch (const UsageError& error) {
-    return fail("", error, kExitUsageError);
+    return fail("", error, engram_tools::kExitUsageError);
   } catch (const engram::InvalidOptionsError& error) {
-    return fail("invalid options: ", error, kExitUsageError);
+    return fail("invalid options: ", error, engram_tools::kExitUsageError);
   } catch (const engram::ParseError& error) {
-    return fail("", error, kExitUsageError);  // A malformed --config file.
+    return fail("", error, engram_tools::kExitUsageError);  // A malformed --config file.
   } catch (const engram::Error& error) {
     return fail("", error, kExitIoError);  // Files and data: IoError, DataError.
   } catch (const std::exception& error) {
