@@ -23,6 +23,9 @@
 #include <engram/report/report.hpp>
 #include <engram/rtabmap.hpp>
 
+#include "command_line.hpp"
+#include "tool_output.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -30,7 +33,6 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -38,9 +40,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using engram_tools::Json;
+using engram_tools::UsageError;
 
 struct Arguments {
   fs::path out;
@@ -48,55 +49,39 @@ struct Arguments {
   double time_limit_ms = 700.0;  // the paper's T
   // T2 of the scaled experiment; 0: the 90th percentile of the frame times without T.
   std::optional<double> scaled_time_limit_ms;
+  bool print_options = false;
   engram::RtabmapOptions options;
 };
 
-void printUsage() {
-  std::printf(
-      "usage: engram-experiments --out DIR [options] SESSION_DIR...\n"
-      "  --out DIR                  databases, reports, summary.json\n"
-      "  --time-limit-ms T          the time limit of the experiments with T (default 700)\n"
-      "  --scaled-time-limit-ms T2  also the multi-session experiment with T2 (ms, or auto:\n"
-      "                             the 90th percentile of the frame times without T)\n"
-      "  --NAME VALUE               any option of engram-map (e.g. --planar true)\n");
-}
-
-double number(const std::string& flag, const std::string& text) {
-  std::size_t used = 0;
-  double value = 0.0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !(value >= 0.0))
-    throw UsageError(flag + " expects a number >= 0, got '" + text + "'");
-  return value;
-}
-
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
-  for (int k = 1; k < argc; ++k) {
-    const std::string flag = argv[k];
-    if (flag.rfind("--", 0) != 0) {
-      arguments.sessions.push_back(flag);
-      continue;
-    }
-    if (k + 1 >= argc) throw UsageError(flag + " needs a value");
-    const std::string value = argv[++k];
-    if (flag == "--out") {
-      arguments.out = value;
-    } else if (flag == "--time-limit-ms") {
-      arguments.time_limit_ms = number(flag, value);
-    } else if (flag == "--scaled-time-limit-ms") {
-      arguments.scaled_time_limit_ms = value == "auto" ? 0.0 : number(flag, value);
-    } else if (engram::findOption(flag)) {
-      engram::setOption(arguments.options, flag, value);
-    } else {
-      throw UsageError("unknown option " + flag + " (see engram-map --print-options)");
-    }
+  CLI::App app("The paper's multi-session experiments (Labbé & Michaud, IROS 2014) on recorded "
+               "sessions: a table, each database's report and DIR/summary.json.",
+               "engram-experiments");
+  engram_tools::configureApp(app);
+  std::string out, scaled_time_limit;
+  app.add_option("SESSION_DIR", arguments.sessions, "TUM RGB-D session folders with ground truth");
+  app.add_option("--out", out, "databases, reports, summary.json")->type_name("DIR");
+  // The experiments' own T: it takes the name of memory.time_limit_ms, which each experiment sets.
+  app.add_option("--time-limit-ms", arguments.time_limit_ms,
+                 "the time limit of the experiments with T (default 700)")
+      ->type_name("T")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--scaled-time-limit-ms", scaled_time_limit,
+                 "also the multi-session experiment with T2 (ms, or auto: the 90th percentile of "
+                 "the frame times without T)")
+      ->type_name("T2|auto")
+      ->check(CLI::NonNegativeNumber | CLI::IsMember(std::vector<std::string>{"auto"}));
+  const engram_tools::MappingOptionFlags mapping(app);
+  engram_tools::parseOrExit(app, argc, argv);
+  arguments.out = out;
+  if (!scaled_time_limit.empty()) {
+    arguments.scaled_time_limit_ms =
+        scaled_time_limit == "auto" ? 0.0 : std::stod(scaled_time_limit);
   }
-  engram::requireValid(arguments.options);
+  arguments.print_options = mapping.printOptionsRequested();
+  arguments.options = mapping.resolve();
+  if (arguments.print_options) return arguments;
   if (arguments.out.empty()) throw UsageError("--out DIR is required");
   if (arguments.sessions.empty()) throw UsageError("no SESSION_DIR given");
   return arguments;
@@ -136,11 +121,17 @@ void mapInto(const fs::path& database, const std::vector<std::string>& sessions,
   options.storage.database_path = database.string();
   options.memory.time_limit_ms = summary.time_limit_ms;
   engram::Rtabmap rtabmap(options);
+  engram_tools::ProgressLine progress(0, true);
   for (const std::string& folder : sessions) {
     const engram::io::TumRgbdDataset session(folder);
     rtabmap.startNewSession();  // no-op before the first frame of a map
-    for (std::size_t k = 0; k < session.size(); ++k) rtabmap.process(session.frame(k));
+    for (std::size_t k = 0; k < session.size(); ++k) {
+      const engram::ProcessResult result = rtabmap.process(session.frame(k));
+      progress.update(rtabmap.framesProcessed(), database.filename().string() + "  WM " +
+                                                     std::to_string(result.working_memory_size));
+    }
   }
+  progress.finish();
   rtabmap.close();
   engram::report::ReportOptions report_options;
   report_options.optimizer = options.graph;
@@ -189,38 +180,42 @@ ExperimentSummary runExperiment(const std::string& name, double time_limit_ms, b
   return summary;
 }
 
+// summary.json: one experiment a line, numbers with the 10 significant digits the file has
+// always had.
 std::string json(const std::vector<ExperimentSummary>& experiments) {
-  std::ostringstream out;
-  out.precision(10);
-  out << "{\n";
-  for (std::size_t e = 0; e < experiments.size(); ++e) {
-    const ExperimentSummary& s = experiments[e];
-    out << "  \"" << s.name << "\": {\"sessions\": " << s.sessions
-        << ", \"connected_sessions\": " << s.connected_sessions << ", \"nodes\": " << s.nodes
-        << ", \"wm_nodes\": " << s.wm_nodes
-        << ", \"loop_closures_intra\": " << s.loop_closures_intra
-        << ", \"loop_closures_inter\": " << s.loop_closures_inter
-        << ", \"false_loop_closures\": " << s.false_loop_closures << ", \"ate_rmse_m\": ";
-    if (s.ateRmse()) {
-      out << *s.ateRmse();
-    } else {
-      out << "null";
+  const auto number = [](double value) {
+    return engram_tools::roundedToSignificantDigits(value, 10);
+  };
+  Json summary = Json::object();
+  for (const ExperimentSummary& s : experiments) {
+    Json experiment;
+    experiment["sessions"] = s.sessions;
+    experiment["connected_sessions"] = s.connected_sessions;
+    experiment["nodes"] = s.nodes;
+    experiment["wm_nodes"] = s.wm_nodes;
+    experiment["loop_closures_intra"] = s.loop_closures_intra;
+    experiment["loop_closures_inter"] = s.loop_closures_inter;
+    experiment["false_loop_closures"] = s.false_loop_closures;
+    experiment["ate_rmse_m"] = s.ateRmse() ? Json(number(*s.ateRmse())) : Json(nullptr);
+    experiment["max_ms"] = number(s.percentileMs(1.0));
+    experiment["p95_ms"] = number(s.percentileMs(0.95));
+    experiment["time_limit_ms"] = number(s.time_limit_ms);
+    experiment["frames"] = s.frame_ms.size();
+    experiment["seconds"] = number(s.seconds);
+    Json per_session = Json::array();
+    for (const engram::report::SessionSummary& session : s.per_session) {
+      Json entry;
+      entry["nodes"] = session.nodes;
+      entry["wm_nodes"] = session.wm_nodes;
+      entry["local_map_nodes"] = session.local_map_nodes;
+      entry["loop_closures_intra"] = session.loop_closures_intra;
+      entry["loop_closures_inter"] = session.loop_closures_inter;
+      per_session.push_back(entry);
     }
-    out << ", \"max_ms\": " << s.percentileMs(1.0) << ", \"p95_ms\": " << s.percentileMs(0.95)
-        << ", \"time_limit_ms\": " << s.time_limit_ms << ", \"frames\": " << s.frame_ms.size()
-        << ", \"seconds\": " << s.seconds << ", \"per_session\": [";
-    for (std::size_t k = 0; k < s.per_session.size(); ++k) {
-      const engram::report::SessionSummary& session = s.per_session[k];
-      out << (k == 0 ? "" : ", ") << "{\"nodes\": " << session.nodes
-          << ", \"wm_nodes\": " << session.wm_nodes
-          << ", \"local_map_nodes\": " << session.local_map_nodes
-          << ", \"loop_closures_intra\": " << session.loop_closures_intra
-          << ", \"loop_closures_inter\": " << session.loop_closures_inter << "}";
-    }
-    out << "]}" << (e + 1 < experiments.size() ? "," : "") << "\n";
+    experiment["per_session"] = per_session;
+    summary[s.name] = experiment;
   }
-  out << "}\n";
-  return out.str();
+  return engram_tools::formatJsonMembersPerLine(summary);
 }
 
 void printTable(const std::vector<ExperimentSummary>& experiments) {
@@ -254,6 +249,10 @@ void printTable(const std::vector<ExperimentSummary>& experiments) {
 int main(int argc, char** argv) {
   try {
     const Arguments arguments = parseArguments(argc, argv);
+    if (arguments.print_options) {
+      std::fputs(engram::formatOptions(arguments.options).c_str(), stdout);
+      return 0;
+    }
     fs::create_directories(arguments.out);
     std::vector<ExperimentSummary> experiments;
     experiments.push_back(runExperiment("independent", arguments.time_limit_ms, true, arguments));
@@ -276,9 +275,9 @@ int main(int argc, char** argv) {
     std::printf("%s\n", summary.string().c_str());
     return 0;
   } catch (const UsageError& error) {
-    std::fprintf(stderr, "engram-experiments: %s\n", error.what());
-    printUsage();
-    return 2;
+    std::fprintf(stderr, "engram-experiments: %s\nrun 'engram-experiments --help' for the usage\n",
+                 error.what());
+    return engram_tools::kExitUsageError;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "engram-experiments: %s\n", error.what());
     return 2;

@@ -26,7 +26,9 @@
 #include <engram/report/report.hpp>
 #include <engram/rtabmap.hpp>
 
+#include "command_line.hpp"
 #include "sessions.hpp"
+#include "tool_output.hpp"
 
 #include <unistd.h>
 
@@ -46,9 +48,7 @@
 
 namespace {
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using engram_tools::UsageError;
 
 struct Arguments {
   std::vector<std::string> sessions;
@@ -63,87 +63,51 @@ struct Arguments {
   engram::RtabmapOptions options;
 };
 
-void printUsage() {
-  std::printf(
-      "usage: engram-map --db MAP.db [options] SESSION_DIR...\n"
-      "  --db FILE           the map database (created, or continued with a new session)\n"
-      "  --realtime          pace the frames at their recorded stamps\n"
-      "  --localization      localize in the database's map, adding nothing to it\n"
-      "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
-      "  --export DIR        write poses.txt, trajectory.txt, graph.g2o and the report of the\n"
-      "                      global map\n"
-      "  --min-translation M CARMEN logs: a keyframe every M metres of odometry (0.5)\n"
-      "  --min-rotation R    ... or every R radians (0.5)\n"
-      "  --scan-odometry B   CARMEN logs: register every scan against the last keyframe\n"
-      "                      (true, the default) or use the wheel odometry (false)\n"
-      "  -q                  no progress line\n"
-      "  --config FILE.ini   read options from an INI file (see --print-options)\n"
-      "  --NAME VALUE        set any option by its command-line name (after --config)\n"
-      "  --print-options     print every option with its value and exit\n");
-}
-
-double parseNonNegative(const std::string& name, const std::string& text) {
-  char* end = nullptr;
-  const double value = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value) || value < 0.0)
-    throw UsageError(name + " " + text + ": expected a number >= 0");
-  return value;
-}
-
 // Options are applied in order: defaults, --config, then each --NAME VALUE.
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
-  std::optional<std::string> config_path;
-  std::vector<std::pair<std::string, std::string>> settings;
-  for (int index = 1; index < argc; ++index) {
-    const std::string argument = argv[index];
-    const auto value = [&]() -> std::string {
-      if (index + 1 >= argc) throw UsageError("missing value after " + argument);
-      return argv[++index];
-    };
-    if (argument == "-h" || argument == "--help") {
-      printUsage();
-      std::exit(0);
-    } else if (argument == "-q") {
-      arguments.quiet = true;
-    } else if (argument == "--realtime") {
-      arguments.realtime = true;
-    } else if (argument == "--localization") {
-      arguments.localization = true;
-    } else if (argument == "--print-options") {
-      arguments.print_options = true;
-    } else if (argument == "--config") {
-      config_path = value();
-    } else if (argument == "--export") {
-      arguments.export_folder = value();
-    } else if (argument == "--min-translation") {
-      arguments.scan_odometry.keyframe_translation = parseNonNegative(argument, value());
-    } else if (argument == "--min-rotation") {
-      arguments.scan_odometry.keyframe_rotation = parseNonNegative(argument, value());
-    } else if (argument == "--scan-odometry") {
-      const std::string text = value();
-      if (text != "true" && text != "false")
-        throw UsageError("--scan-odometry " + text + ": expected true or false");
-      arguments.use_scan_odometry = text == "true";
-    } else if (argument == "--db") {
-      settings.emplace_back("--database-path", value());
-    } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
-      settings.emplace_back(argument, value());
-    } else if (argument.size() > 1 && argument[0] == '-') {
-      throw UsageError("unknown option " + argument + " (see --help and --print-options)");
-    } else {
-      arguments.sessions.push_back(argument);
-    }
-  }
+  CLI::App app("Online multi-session mapping of recorded sessions (TUM RGB-D folders or CARMEN "
+               "logs) into one database.",
+               "engram-map");
+  engram_tools::configureApp(app);
+  std::string export_folder, scan_odometry = "true";
+  app.add_option("SESSION_DIR", arguments.sessions,
+                 "TUM RGB-D session folders with odometry, or CARMEN logs");
+  app.add_flag("--realtime", arguments.realtime, "pace the frames at their recorded stamps");
+  app.add_flag("--localization", arguments.localization,
+               "localize in the database's map, adding nothing to it");
+  app.add_option("--export", export_folder,
+                 "write poses.txt, trajectory.txt, graph.g2o and the report of the global map")
+      ->type_name("DIR");
+  app.add_option("--min-translation", arguments.scan_odometry.keyframe_translation,
+                 "CARMEN logs: a keyframe every M metres of odometry (0.5)")
+      ->type_name("M")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--min-rotation", arguments.scan_odometry.keyframe_rotation,
+                 "... or every R radians (0.5)")
+      ->type_name("R")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--scan-odometry", scan_odometry,
+                 "CARMEN logs: register every scan against the last keyframe (true, the default) "
+                 "or use the wheel odometry (false)")
+      ->type_name("true|false")
+      ->check(CLI::IsMember({"true", "false"}));
+  app.add_flag("-q", arguments.quiet, "no progress line");
+  const engram_tools::MappingOptionFlags mapping(
+      app, {{"--db", "--database-path",
+             "the map database (created, or continued with a new session)"}});
+  engram_tools::parseOrExit(app, argc, argv);
+  if (!export_folder.empty()) arguments.export_folder = export_folder;
+  arguments.use_scan_odometry = scan_odometry == "true";
+  arguments.print_options = mapping.printOptionsRequested();
   // Laser-only mapping closes loops by proximity ICP on a planar robot: those are its
   // defaults, which --config and --NAME VALUE can still change.
+  engram::RtabmapOptions base;
   if (std::any_of(arguments.sessions.begin(), arguments.sessions.end(), mapping::isCarmenLog)) {
-    arguments.options.registration.planar = true;
-    arguments.options.local_map.proximity_loop_closures = true;
+    base.registration.planar = true;
+    base.local_map.proximity_loop_closures = true;
   }
-  if (config_path) arguments.options = engram::readOptionsIni(*config_path, arguments.options);
-  for (const auto& [name, text] : settings) engram::setOption(arguments.options, name, text);
-  engram::requireValid(arguments.options);
+  arguments.options = mapping.resolve(base);
   if (arguments.print_options) return arguments;
   if (arguments.options.storage.database_path.empty()) throw UsageError("--db MAP.db is required");
   if (arguments.localization &&
@@ -155,38 +119,6 @@ Arguments parseArguments(int argc, char** argv) {
   if (arguments.sessions.empty()) throw UsageError("no SESSION_DIR");
   return arguments;
 }
-
-// One line, rewritten in place on a terminal.
-class Progress {
- public:
-  Progress(std::size_t total, bool enabled) : total_(total), enabled_(enabled && isatty(2)) {}
-  /// After a frame that went through process().
-  void update(std::size_t read, const engram::ProcessResult& result) {
-    working_memory_ = result.working_memory_size;
-    map_id_ = result.map_id;
-    update(read);
-  }
-  /// After any frame (a laser frame that is not a keyframe too).
-  void update(std::size_t read) {
-    if (!enabled_) return;
-    const double seconds = std::chrono::duration<double>(clock::now() - start_).count();
-    const double rate = seconds > 0.0 ? static_cast<double>(read) / seconds : 0.0;
-    const double eta = rate > 0.0 ? static_cast<double>(total_ - read) / rate : 0.0;
-    std::fprintf(stderr, "\r%zu/%zu frames  %.1f frames/s  ETA %.0f s  WM %zu  map %d   ", read,
-                 total_, rate, eta, working_memory_, map_id_);
-  }
-  void finish() {
-    if (enabled_) std::fputc('\n', stderr);
-  }
-
- private:
-  using clock = std::chrono::steady_clock;
-  std::size_t total_;
-  bool enabled_;
-  std::size_t working_memory_ = 0;
-  engram::MapId map_id_ = 0;
-  clock::time_point start_ = clock::now();
-};
 
 // Where an input frame is: its node (the one it made, was merged into, or, when the motion
 // filter skipped it, the last processed frame's) and the odometry of both, so that the frame
@@ -281,7 +213,8 @@ int main(int argc, char** argv) {
     mapping::LaserFrontEnd laser(arguments.use_scan_odometry, scan_odometry);
     engram::Rtabmap rtabmap(arguments.options);
     rtabmap.setLocalization(arguments.localization);
-    Progress progress(total, !arguments.quiet);
+    engram_tools::ProgressLine progress(total, !arguments.quiet);
+    std::string progress_detail = "WM 0  map 0";
     std::size_t read = 0, done = 0, loop_closures = 0, proximity = 0, rejected = 0, refined = 0;
     double process_ms = 0.0;
     std::vector<FramePlacement> placements;
@@ -303,7 +236,7 @@ int main(int argc, char** argv) {
           std::this_thread::sleep_until(session_start + std::chrono::duration<double>(due));
         }
         if (session.laserOnly() && !laser.track(frame)) {
-          progress.update(read);
+          progress.update(read, progress_detail);
           if (placed && frame.odometry) {
             FramePlacement skipped = placements.back();
             skipped.stamp = frame.stamp;
@@ -330,7 +263,9 @@ int main(int argc, char** argv) {
         refined += result.odometry_refined;
         rejected += result.rejected_loop_closure_id != engram::kInvalidNodeId;
         max_ms = std::max(max_ms, result.times.total_ms);
-        progress.update(read, result);
+        progress_detail = "WM " + std::to_string(result.working_memory_size) + "  map " +
+                          std::to_string(result.map_id);
+        progress.update(read, progress_detail);
       }
     }
     progress.finish();
@@ -356,9 +291,8 @@ int main(int argc, char** argv) {
     if (arguments.export_folder) std::printf("%s\n", arguments.export_folder->c_str());
     return 0;
   } catch (const UsageError& error) {
-    std::fprintf(stderr, "engram-map: %s\n", error.what());
-    printUsage();
-    return 2;
+    std::fprintf(stderr, "engram-map: %s\nrun 'engram-map --help' for the usage\n", error.what());
+    return engram_tools::kExitUsageError;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "engram-map: %s\n", error.what());
     return 2;
