@@ -7,7 +7,9 @@
 #include <engram/options_io.hpp>
 #include <engram/rtabmap.hpp>
 
-#include "../common/realtime_allocator.hpp"
+#include "command_line.hpp"
+#include "realtime_allocator.hpp"
+#include "tool_output.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -26,63 +28,40 @@
 
 namespace {
 
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using engram_tools::UsageError;
 
 struct Arguments {
   std::string path;
   int passes = 10;
   std::size_t bucket = 100;
   std::optional<std::string> csv_path;
+  bool print_options = false;
   engram::RtabmapOptions options;
 };
 
-constexpr const char* kUsage =
-    "usage: engram-benchmark-lcd [options] FOLDER   (a folder of images, natural order)\n"
-    "  --passes N        passes over the images, pass k transformed (default 10)\n"
-    "  --bucket N        WM-size bucket width of the table, nodes (default 100)\n"
-    "  --csv FILE        write one row per frame to FILE\n"
-    "  --NAME VALUE      set any option of the system (see engram-lcd --print-options)\n";
-
-int parsePositive(const std::string& name, const std::string& text) {
-  char* end = nullptr;
-  const long value = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || value <= 0 || value > 1000000) {
-    throw UsageError(name + ": '" + text + "' is not a positive integer");
-  }
-  return static_cast<int>(value);
-}
-
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
-  for (int index = 1; index < argc; ++index) {
-    const std::string argument = argv[index];
-    const auto value = [&]() -> std::string {
-      if (index + 1 >= argc) throw UsageError("missing value after " + argument);
-      return argv[++index];
-    };
-    if (argument == "-h" || argument == "--help") {
-      std::printf("%s", kUsage);
-      std::exit(0);
-    } else if (argument == "--passes") {
-      arguments.passes = parsePositive(argument, value());
-    } else if (argument == "--bucket") {
-      arguments.bucket = static_cast<std::size_t>(parsePositive(argument, value()));
-    } else if (argument == "--csv") {
-      arguments.csv_path = value();
-    } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
-      engram::setOption(arguments.options, argument, value());
-    } else if (argument.size() > 1 && argument[0] == '-') {
-      throw UsageError("unknown option " + argument + " (see --help)");
-    } else if (arguments.path.empty()) {
-      arguments.path = argument;
-    } else {
-      throw UsageError("more than one FOLDER: '" + arguments.path + "' and '" + argument + "'");
-    }
-  }
-  engram::requireValid(arguments.options);
-  if (arguments.path.empty()) throw UsageError("missing FOLDER");
+  CLI::App app("Time of Rtabmap::process() per frame and per stage against the working memory's "
+               "size, on real images transformed per pass.",
+               "engram-benchmark-lcd");
+  engram_tools::configureApp(app);
+  std::string csv_path;
+  app.add_option("FOLDER", arguments.path, "a folder of images, natural order");
+  app.add_option("--passes", arguments.passes,
+                 "passes over the images, pass k transformed (default 10)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--bucket", arguments.bucket,
+                 "WM-size bucket width of the table, nodes (default 100)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--csv", csv_path, "write one row per frame to FILE")->type_name("FILE");
+  const engram_tools::MappingOptionFlags mapping(app);
+  engram_tools::parseOrExit(app, argc, argv);
+  if (!csv_path.empty()) arguments.csv_path = csv_path;
+  arguments.print_options = mapping.printOptionsRequested();
+  arguments.options = mapping.resolve();
+  if (arguments.path.empty() && !arguments.print_options) throw UsageError("missing FOLDER");
   return arguments;
 }
 
@@ -138,6 +117,10 @@ void printTable(const std::map<std::size_t, Bucket>& buckets, std::size_t width)
 }
 
 int run(const Arguments& arguments) {
+  if (arguments.print_options) {
+    std::fputs(engram::formatOptions(arguments.options).c_str(), stdout);
+    return 0;
+  }
   std::vector<engram::SensorData> images;
   const std::unique_ptr<engram::io::ImageSource> source =
       engram::io::openImageFolder(arguments.path);
@@ -157,6 +140,8 @@ int run(const Arguments& arguments) {
   std::map<std::size_t, Bucket> buckets;
   std::size_t loop_closures = 0;
   engram::ProcessResult last;
+  engram_tools::ProgressLine progress(static_cast<std::size_t>(arguments.passes) * images.size(),
+                                      true);
   for (int pass = 0; pass < arguments.passes; ++pass) {
     for (std::size_t image = 0; image < images.size(); ++image) {
       engram::SensorData data;
@@ -176,6 +161,8 @@ int run(const Arguments& arguments) {
         bucket.max[stage] = std::max(bucket.max[stage], times[stage]);
       }
       bucket.dictionary_size = last.dictionary_size;
+      progress.update(rtabmap.framesProcessed(),
+                      "WM " + std::to_string(last.working_memory_size));
       if (csv != nullptr) {
         std::fprintf(csv, "%lld,%d,%zu,%zu,%zu,%zu,%zu,%lld", static_cast<long long>(data.id),
                      pass, image + 1, last.working_memory_size, last.long_term_memory_size,
@@ -186,6 +173,7 @@ int run(const Arguments& arguments) {
       }
     }
   }
+  progress.finish();
   if (csv != nullptr && std::fclose(csv) != 0) {
     throw engram::IoError(*arguments.csv_path, "write failed");
   }
@@ -205,11 +193,15 @@ int main(int argc, char** argv) {
   try {
     return run(parseArguments(argc, argv));
   } catch (const UsageError& error) {
-    std::fprintf(stderr, "engram-benchmark-lcd: %s\n%s", error.what(), kUsage);
-    return 2;
+    std::fprintf(stderr, "engram-benchmark-lcd: %s\nrun 'engram-benchmark-lcd --help' for the usage\n",
+                 error.what());
+    return engram_tools::kExitUsageError;
+  } catch (const engram::ParseError& error) {  // a malformed --config file
+    std::fprintf(stderr, "engram-benchmark-lcd: %s\n", error.what());
+    return engram_tools::kExitUsageError;
   } catch (const engram::InvalidOptionsError& error) {
     std::fprintf(stderr, "engram-benchmark-lcd: invalid options: %s\n", error.what());
-    return 2;
+    return engram_tools::kExitUsageError;
   } catch (const std::exception& error) {
     std::fprintf(stderr, "engram-benchmark-lcd: %s\n", error.what());
     return 1;

@@ -4,7 +4,9 @@
 #include <engram/registration/icp.hpp>
 #include <engram/registration/visual_registration.hpp>
 
+#include "command_line.hpp"
 #include "laser_scan_pairs.hpp"
+#include "tool_output.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -22,6 +24,7 @@ using engram::registration::IcpErrorMetric;
 using engram::registration::IcpOptions;
 using engram::registration::RegistrationResult;
 using engram::testing::quantile;
+using engram_tools::Json;
 
 constexpr double kCentimetres = 100.0;
 constexpr double kDegrees = 180.0 / M_PI;
@@ -32,40 +35,26 @@ struct Arguments {
   IcpOptions icp;
 };
 
-constexpr const char* kUsage =
-    "usage: engram-benchmark-registration [--data DIR] [--json] [--metric "
-    "point_to_line|point_to_point]\n"
-    "  --data DIR   the shared data folder (default $ENGRAM_DATA_DIR, else ../shared/data)\n"
-    "  --json       print the figures as one JSON object instead of tables\n"
-    "  --metric M   ICP error metric (default point_to_line, the library's default)\n";
-
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
   if (const char* environment = std::getenv("ENGRAM_DATA_DIR")) arguments.data = environment;
-  for (int index = 1; index < argc; ++index) {
-    const std::string argument = argv[index];
-    const auto value = [&]() -> std::string {
-      if (index + 1 >= argc) throw std::invalid_argument("missing value after " + argument);
-      return argv[++index];
-    };
-    if (argument == "-h" || argument == "--help") {
-      std::printf("%s", kUsage);
-      std::exit(0);
-    } else if (argument == "--data") {
-      arguments.data = value();
-    } else if (argument == "--json") {
-      arguments.json = true;
-    } else if (argument == "--metric") {
-      const std::string metric = value();
-      if (metric != "point_to_line" && metric != "point_to_point") {
-        throw std::invalid_argument("--metric: '" + metric +
-                                    "' is not point_to_line or point_to_point");
-      }
-      arguments.icp.metric =
-          metric == "point_to_line" ? IcpErrorMetric::kPointToLine : IcpErrorMetric::kPointToPoint;
-    } else {
-      throw std::invalid_argument("unknown argument " + argument + " (see --help)");
-    }
+  CLI::App app("2D ICP accuracy on real laser logs against SLAM-corrected poses, ICP time per scan "
+               "pair, and RANSAC time per call.",
+               "engram-benchmark-registration");
+  engram_tools::configureApp(app);
+  std::string data, metric;
+  app.add_option("--data", data,
+                 "the shared data folder (default $ENGRAM_DATA_DIR, else ../shared/data)")
+      ->type_name("DIR");
+  app.add_flag("--json", arguments.json, "print the figures as one JSON object instead of tables");
+  app.add_option("--metric", metric, "ICP error metric (default point_to_line, the library's)")
+      ->type_name("point_to_line|point_to_point")
+      ->check(CLI::IsMember(std::vector<std::string>{"point_to_line", "point_to_point"}));
+  engram_tools::parseOrExit(app, argc, argv);
+  if (!data.empty()) arguments.data = data;
+  if (app.count("--metric") > 0) {
+    arguments.icp.metric =
+        metric == "point_to_line" ? IcpErrorMetric::kPointToLine : IcpErrorMetric::kPointToPoint;
   }
   return arguments;
 }
@@ -87,14 +76,15 @@ struct Errors {
     translation.insert(translation.end(), other.translation.begin(), other.translation.end());
     rotation.insert(rotation.end(), other.rotation.begin(), other.rotation.end());
   }
-  std::string json() const {
-    char text[200];
-    std::snprintf(
-        text, sizeof(text),
-        "{\"median_cm\": %.3f, \"p95_cm\": %.3f, \"median_deg\": %.3f, \"p95_deg\": %.3f}",
-        quantile(translation, 0.5), quantile(translation, 0.95), quantile(rotation, 0.5),
-        quantile(rotation, 0.95));
-    return text;
+  // Quantiles with the 3 decimals the tables show.
+  Json json() const {
+    using engram_tools::roundedToDecimals;
+    Json object;
+    object["median_cm"] = roundedToDecimals(quantile(translation, 0.5), 3);
+    object["p95_cm"] = roundedToDecimals(quantile(translation, 0.95), 3);
+    object["median_deg"] = roundedToDecimals(quantile(rotation, 0.5), 3);
+    object["p95_deg"] = roundedToDecimals(quantile(rotation, 0.95), 3);
+    return object;
   }
 };
 
@@ -239,7 +229,7 @@ void printTables(const std::vector<BuildingRun>& runs, const BuildingRun& all,
   std::printf("rejected:");
   for (const auto& [status, count] : all.rejections) std::printf(" %s %d", status.c_str(), count);
   std::printf("\nICP where accepted, else odometry, all pairs: %s\n\n",
-              all.icp_or_odometry.json().c_str());
+              engram_tools::formatJsonLine(all.icp_or_odometry.json()).c_str());
   std::printf("ICP time per pair (registerScans2d on points)\n%-8s %6s %10s %10s\n", "building",
               "beams", "median ms", "p95 ms");
   for (const BuildingRun& run : runs) {
@@ -254,36 +244,38 @@ void printTables(const std::vector<BuildingRun>& runs, const BuildingRun& all,
 
 void printJson(const std::vector<BuildingRun>& runs, const BuildingRun& all,
                const VisualSpeeds& speeds) {
-  std::printf("{\"icp\": {");
+  using engram_tools::roundedToDecimals;
   std::vector<const BuildingRun*> rows;
   for (const BuildingRun& run : runs) rows.push_back(&run);
   rows.push_back(&all);
+  Json icp = Json::object();
   for (const BuildingRun* run : rows) {
-    std::printf(
-        "\"%s\": {\"corrected_scans\": %zu, \"raw_scans\": %zu, \"matched\": %zu, \"pairs\": %zu, "
-        "\"accepted\": %zu, \"odometry\": %s, \"icp\": %s, \"odometry_on_accepted\": %s, "
-        "\"icp_or_odometry\": %s, \"median_ms\": %.4f}%s",
-        run->name.c_str(), run->corrected, run->raw, run->matched, run->pairs, run->accepted,
-        run->odometry.json().c_str(), run->icp.json().c_str(),
-        run->odometry_on_accepted.json().c_str(), run->icp_or_odometry.json().c_str(),
-        quantile(run->milliseconds, 0.5), run == &all ? "" : ", ");
+    Json row;
+    row["corrected_scans"] = run->corrected;
+    row["raw_scans"] = run->raw;
+    row["matched"] = run->matched;
+    row["pairs"] = run->pairs;
+    row["accepted"] = run->accepted;
+    row["odometry"] = run->odometry.json();
+    row["icp"] = run->icp.json();
+    row["odometry_on_accepted"] = run->odometry_on_accepted.json();
+    row["icp_or_odometry"] = run->icp_or_odometry.json();
+    row["median_ms"] = roundedToDecimals(quantile(run->milliseconds, 0.5), 4);
+    icp[run->name] = row;
   }
-  std::printf(
-      "}, \"ransac_median_ms\": {\"100\": %.4f, \"500\": %.4f}, \"pnp_median_ms\": {\"100\": %.4f, "
-      "\"500\": %.4f}}\n",
-      speeds.ransac100, speeds.ransac500, speeds.pnp100, speeds.pnp500);
+  Json json;
+  json["icp"] = icp;
+  json["ransac_median_ms"] = {{"100", roundedToDecimals(speeds.ransac100, 4)},
+                              {"500", roundedToDecimals(speeds.ransac500, 4)}};
+  json["pnp_median_ms"] = {{"100", roundedToDecimals(speeds.pnp100, 4)},
+                           {"500", roundedToDecimals(speeds.pnp500, 4)}};
+  std::printf("%s\n", engram_tools::formatJsonLine(json).c_str());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  Arguments arguments;
-  try {
-    arguments = parseArguments(argc, argv);
-  } catch (const std::invalid_argument& error) {
-    std::fprintf(stderr, "engram-benchmark-registration: %s\n%s", error.what(), kUsage);
-    return 2;
-  }
+  const Arguments arguments = parseArguments(argc, argv);
   try {
     std::vector<BuildingRun> runs;
     BuildingRun all;

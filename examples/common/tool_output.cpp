@@ -16,7 +16,7 @@ void appendJsonLine(const Json& value, std::string& out) {
     for (const auto& [key, member] : value.items()) {
       if (!first) out += ", ";
       first = false;
-      out += Json(key).dump();
+      out += Json(key).dump(-1, ' ', false, Json::error_handler_t::replace);
       out += ": ";
       appendJsonLine(member, out);
     }
@@ -29,7 +29,8 @@ void appendJsonLine(const Json& value, std::string& out) {
     }
     out += ']';
   } else {
-    out += value.dump();
+    // A path that is not UTF-8 gets U+FFFD in place of its bad bytes rather than an exception.
+    out += value.dump(-1, ' ', false, Json::error_handler_t::replace);
   }
 }
 
@@ -53,7 +54,7 @@ std::string formatJsonMembersPerLine(const Json& object) {
   std::string out = "{\n";
   std::size_t index = 0;
   for (const auto& [key, member] : object.items()) {
-    out += "  " + Json(key).dump() + ": " + formatJsonLine(member);
+    out += "  " + Json(key).dump(-1, ' ', false, Json::error_handler_t::replace) + ": " + formatJsonLine(member);
     out += ++index < object.size() ? ",\n" : "\n";
   }
   return out + "}\n";

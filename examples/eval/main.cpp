@@ -28,6 +28,9 @@
 #include <engram/io/trajectory_io.hpp>
 #include <engram/storage/sqlite_storage.hpp>
 
+#include "command_line.hpp"
+#include "tool_output.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -45,24 +48,11 @@ namespace {
 
 constexpr double kDegreesPerRadian = 180.0 / M_PI;
 
-[[noreturn]] void usage(const std::string& problem) {
-  std::fprintf(
-      stderr,
-      "engram-eval: %s\n"
-      "usage: engram-eval ate GT EST [--max-difference S] [--offset S] [--no-align] [--scale]\n"
-      "                              [--gt-times F] [--est-times F] [--json]\n"
-      "       engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S]\n"
-      "                              [--offset S] [--gt-times F] [--est-times F] [--json]\n"
-      "       engram-eval kitti GT EST [--json]\n"
-      "       engram-eval relations REL EST [--max-difference S] [--scans RAW_LOG] [--json]\n"
-      "       engram-eval lcd GT_MATRIX MAP.db [--json]\n",
-      problem.c_str());
-  std::exit(2);
-}
+using engram_tools::Json;
 
 struct Arguments {
   std::string command;
-  std::vector<std::string> inputs;
+  std::vector<std::string> inputs = {"", ""};
   std::optional<double> max_difference;
   double offset = 0.0;
   bool align = true;
@@ -72,88 +62,83 @@ struct Arguments {
   std::optional<std::string> gt_times, est_times;
   std::optional<std::string> scans;  ///< relations: the raw log REL's scans come from
   bool json = false;
-  std::vector<std::string> flags;  ///< as given, checked against the command
 };
 
-// The options each command reads; any other is refused rather than silently ignored.
-bool commandTakes(const std::string& command, const std::string& flag) {
-  static const std::map<std::string, std::set<std::string>> kFlags = {
-      {"ate",
-       {"--max-difference", "--offset", "--no-align", "--scale", "--gt-times", "--est-times",
-        "--json"}},
-      {"rpe",
-       {"--max-difference", "--offset", "--delta", "--unit", "--gt-times", "--est-times",
-        "--json"}},
-      {"kitti", {"--json"}},
-      {"relations", {"--max-difference", "--scans", "--json"}},
-      {"lcd", {"--json"}},
-  };
-  const auto it = kFlags.find(command);
-  return it != kFlags.end() && it->second.count(flag) > 0;
+[[noreturn]] void usage(const std::string& problem) {
+  std::fprintf(stderr, "engram-eval: %s\nrun 'engram-eval --help' for the usage\n",
+               problem.c_str());
+  std::exit(engram_tools::kExitUsageError);
 }
 
-double parseNumber(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0' || !std::isfinite(value))
-    usage(flag + " expects a number, got '" + text + "'");
-  return value;
-}
-
+// Each command takes only the options it reads: any other is refused (CLI11 names it) rather
+// than silently ignored.
 Arguments parse(int argc, char** argv) {
-  if (argc < 2) usage("missing command (ate, rpe, kitti, relations or lcd)");
+  const std::string commands = "ate, rpe, kitti, relations or lcd";
+  CLI::App app("Trajectory and loop-closure evaluation. Trajectories are TUM or KITTI files (told "
+               "apart by their first line) or CARMEN logs (their laser poses).",
+               "engram-eval");
+  engram_tools::configureApp(app);
   Arguments arguments;
-  arguments.command = argv[1];
-  for (int i = 2; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const auto value = [&]() -> const char* {
-      if (i + 1 >= argc) usage(flag + " expects a value");
-      return argv[++i];
-    };
-    if (!flag.empty() && flag[0] == '-') arguments.flags.push_back(flag);
-    if (flag == "--max-difference") {
-      arguments.max_difference = parseNumber(flag, value());
-    } else if (flag == "--offset") {
-      arguments.offset = parseNumber(flag, value());
-    } else if (flag == "--no-align") {
-      arguments.align = false;
-    } else if (flag == "--scale") {
-      arguments.scale = true;
-    } else if (flag == "--delta") {
-      arguments.delta = parseNumber(flag, value());
-    } else if (flag == "--unit") {
-      const std::string unit = value();
-      if (unit == "frames") {
-        arguments.unit = engram::eval::DeltaUnit::kFrames;
-      } else if (unit == "s") {
-        arguments.unit = engram::eval::DeltaUnit::kSeconds;
-      } else if (unit == "m") {
-        arguments.unit = engram::eval::DeltaUnit::kMetres;
-      } else {
-        usage("--unit must be frames, s or m, got '" + unit + "'");
-      }
-    } else if (flag == "--gt-times") {
-      arguments.gt_times = value();
-    } else if (flag == "--est-times") {
-      arguments.est_times = value();
-    } else if (flag == "--scans") {
-      arguments.scans = value();
-    } else if (flag == "--json") {
-      arguments.json = true;
-    } else if (!flag.empty() && flag[0] == '-') {
-      usage("unknown option " + flag);
-    } else {
-      arguments.inputs.push_back(flag);
-    }
-  }
-  const std::set<std::string> commands = {"ate", "rpe", "kitti", "relations", "lcd"};
-  if (!commands.count(arguments.command))
-    usage("unknown command '" + arguments.command + "' (ate, rpe, kitti, relations or lcd)");
-  for (const std::string& flag : arguments.flags) {
-    if (!commandTakes(arguments.command, flag)) usage(arguments.command + " does not take " + flag);
-  }
-  if (arguments.inputs.size() != 2)
-    usage(arguments.command + " takes two files, got " + std::to_string(arguments.inputs.size()));
+  double max_difference = 0.0;
+  bool no_align = false;
+  std::string gt_times, est_times, scans, unit = "frames";
+  const auto files = [&](CLI::App* command, const std::string& first, const std::string& second) {
+    command->add_option(first, arguments.inputs[0])->required();
+    command->add_option(second, arguments.inputs[1])->required();
+    command->add_flag("--json", arguments.json, "print one JSON object");
+  };
+  const auto association = [&](CLI::App* command) {
+    command->add_option("--max-difference", max_difference,
+                        "largest stamp difference of an associated pair (s)")
+        ->type_name("S");
+  };
+  const auto offset_and_times = [&](CLI::App* command) {
+    command->add_option("--offset", arguments.offset, "added to the estimate's stamps (s)")
+        ->type_name("S");
+    command->add_option("--gt-times", gt_times, "stamps of a KITTI ground truth")->type_name("F");
+    command->add_option("--est-times", est_times, "stamps of a KITTI estimate")->type_name("F");
+  };
+  CLI::App* ate = app.add_subcommand("ate", "absolute trajectory error");
+  files(ate, "GT", "EST");
+  association(ate);
+  offset_and_times(ate);
+  ate->add_flag("--no-align", no_align, "compare without aligning the estimate");
+  ate->add_flag("--scale", arguments.scale, "align with a scale too");
+  CLI::App* rpe = app.add_subcommand("rpe", "relative pose error");
+  files(rpe, "GT", "EST");
+  rpe->add_option("--delta", arguments.delta, "distance of the pairs (default 1)")->type_name("D");
+  rpe->add_option("--unit", unit, "unit of --delta")
+      ->type_name("frames|s|m")
+      ->check(CLI::IsMember(std::vector<std::string>{"frames", "s", "m"}));
+  association(rpe);
+  offset_and_times(rpe);
+  CLI::App* kitti = app.add_subcommand("kitti", "KITTI odometry error (segments of 100 to 800 m)");
+  files(kitti, "GT", "EST");
+  CLI::App* relations = app.add_subcommand(
+      "relations", "error on the relations of a relations file or a CARMEN log (Kuemmerle 2009)");
+  files(relations, "REL", "EST");
+  association(relations);
+  relations->add_option("--scans", scans,
+                        "find REL's scans in this raw log by their readings; EST holds one pose "
+                        "per laser line of it")
+      ->type_name("RAW_LOG");
+  CLI::App* lcd = app.add_subcommand("lcd", "loop closures of a map database against a "
+                                            "ground-truth matrix, frame by frame");
+  files(lcd, "GT_MATRIX", "MAP.db");
+  if (argc >= 2 && argv[1][0] != '-' && app.get_subcommand_no_throw(argv[1]) == nullptr)
+    usage("unknown command '" + std::string(argv[1]) + "' (" + commands + ")");
+  engram_tools::parseOrExit(app, argc, argv);
+  const std::vector<CLI::App*> chosen = app.get_subcommands();
+  if (chosen.empty()) usage("missing command (" + commands + ")");
+  arguments.command = chosen.front()->get_name();
+  arguments.align = !no_align;
+  if (chosen.front()->count("--max-difference") > 0) arguments.max_difference = max_difference;
+  if (!gt_times.empty()) arguments.gt_times = gt_times;
+  if (!est_times.empty()) arguments.est_times = est_times;
+  if (!scans.empty()) arguments.scans = scans;
+  arguments.unit = unit == "s"   ? engram::eval::DeltaUnit::kSeconds
+                   : unit == "m" ? engram::eval::DeltaUnit::kMetres
+                                 : engram::eval::DeltaUnit::kFrames;
   return arguments;
 }
 
@@ -245,13 +230,23 @@ void printStatistics(const char* name, const engram::eval::ErrorStatistics& s, d
               s.min * factor, s.max * factor, s.count);
 }
 
-std::string jsonStatistics(const engram::eval::ErrorStatistics& s) {
-  char buffer[256];
-  std::snprintf(buffer, sizeof buffer,
-                "{\"count\": %zu, \"rmse\": %.9g, \"mean\": %.9g, \"median\": %.9g, \"std\": "
-                "%.9g, \"min\": %.9g, \"max\": %.9g}",
-                s.count, s.rmse, s.mean, s.median, s.std, s.min, s.max);
-  return buffer;
+// Numbers with the 9 significant digits the tool has always printed.
+double significant(double value) { return engram_tools::roundedToSignificantDigits(value, 9); }
+
+Json jsonStatistics(const engram::eval::ErrorStatistics& s) {
+  Json json;
+  json["count"] = s.count;
+  json["rmse"] = significant(s.rmse);
+  json["mean"] = significant(s.mean);
+  json["median"] = significant(s.median);
+  json["std"] = significant(s.std);
+  json["min"] = significant(s.min);
+  json["max"] = significant(s.max);
+  return json;
+}
+
+void printJson(const Json& json) {
+  std::printf("%s\n", engram_tools::formatJsonLine(json).c_str());
 }
 
 void ate(const Arguments& arguments) {
@@ -263,9 +258,11 @@ void ate(const Arguments& arguments) {
   const engram::eval::AteResult result =
       engram::eval::absoluteTrajectoryError(truth, estimate, options);
   if (arguments.json) {
-    std::printf("{\"pairs\": %zu, \"scale\": %.9g, \"translation_m\": %s}\n", result.pairs.size(),
-                result.alignment.scale, jsonStatistics(result.translation).c_str());
-    return;
+    Json json;
+    json["pairs"] = result.pairs.size();
+    json["scale"] = significant(result.alignment.scale);
+    json["translation_m"] = jsonStatistics(result.translation);
+    return printJson(json);
   }
   std::printf("%zu of %zu ground-truth and %zu estimated poses associated\n", result.pairs.size(),
               truth.size(), estimate.size());
@@ -281,10 +278,11 @@ void rpe(const Arguments& arguments) {
   const auto [truth, estimate] = readPair(arguments);
   const engram::eval::RpeResult result = engram::eval::relativePoseError(truth, estimate, options);
   if (arguments.json) {
-    std::printf("{\"pairs\": %zu, \"translation_m\": %s, \"rotation_rad\": %s}\n", result.pairs,
-                jsonStatistics(result.translation).c_str(),
-                jsonStatistics(result.rotation).c_str());
-    return;
+    Json json;
+    json["pairs"] = result.pairs;
+    json["translation_m"] = jsonStatistics(result.translation);
+    json["rotation_rad"] = jsonStatistics(result.rotation);
+    return printJson(json);
   }
   std::printf("%zu estimated poses with ground truth, %zu pairs %g %s apart\n", result.pairs,
               result.translation.count, arguments.delta,
@@ -300,10 +298,11 @@ void kitti(const Arguments& arguments) {
       engram::eval::kittiOdometryError(engram::io::readKittiTrajectory(arguments.inputs[0]),
                                        engram::io::readKittiTrajectory(arguments.inputs[1]));
   if (arguments.json) {
-    std::printf(
-        "{\"segments\": %zu, \"translation_percent\": %.9g, \"rotation_deg_per_m\": %.9g}\n",
-        result.segments, result.translation_percent, result.rotation_deg_per_m);
-    return;
+    Json json;
+    json["segments"] = result.segments;
+    json["translation_percent"] = significant(result.translation_percent);
+    json["rotation_deg_per_m"] = significant(result.rotation_deg_per_m);
+    return printJson(json);
   }
   std::printf("%zu segments of 100 to 800 m\n", result.segments);
   std::printf("translation error %.4f %%, rotation error %.6f deg/m\n", result.translation_percent,
@@ -388,13 +387,14 @@ void relations(const Arguments& arguments) {
     throw engram::DataError(std::string(error.what()) + ranges);
   }
   if (arguments.json) {
-    std::printf(
-        "{\"relations\": %zu, \"evaluated\": %zu, \"translation_m\": %s, \"rotation_rad\": %s, "
-        "\"translation_squared_m2\": %s, \"rotation_squared_rad2\": %s}\n",
-        result.relations, result.evaluated, jsonStatistics(result.translation).c_str(),
-        jsonStatistics(result.rotation).c_str(), jsonStatistics(result.translation_squared).c_str(),
-        jsonStatistics(result.rotation_squared).c_str());
-    return;
+    Json json;
+    json["relations"] = result.relations;
+    json["evaluated"] = result.evaluated;
+    json["translation_m"] = jsonStatistics(result.translation);
+    json["rotation_rad"] = jsonStatistics(result.rotation);
+    json["translation_squared_m2"] = jsonStatistics(result.translation_squared);
+    json["rotation_squared_rad2"] = jsonStatistics(result.rotation_squared);
+    return printJson(json);
   }
   std::printf("%zu of %zu relations evaluated\n", result.evaluated, result.relations);
   std::printf("translational error: %.6f +- %.6f m (max %.6f); squared %.6f +- %.6f m^2\n",
@@ -431,13 +431,18 @@ void lcd(const Arguments& arguments) {
   const engram::eval::PrecisionSweep sweep =
       engram::eval::bestRecallAtFullPrecision(truth, detections);
   if (arguments.json) {
-    std::printf(
-        "{\"frames\": %zu, \"loop_frames\": %zu, \"tp\": %zu, \"fp\": %zu, \"precision\": %.6f, "
-        "\"recall\": %.6f, \"recall_at_100_precision\": %.6f, \"threshold_at_100_precision\": "
-        "%.9g, \"unmapped\": %zu}\n",
-        score.frames, score.loop_frames, score.true_positives, score.false_positives,
-        score.precision, score.recall, sweep.score.recall, sweep.threshold, unmapped);
-    return;
+    using engram_tools::roundedToDecimals;
+    Json json;
+    json["frames"] = score.frames;
+    json["loop_frames"] = score.loop_frames;
+    json["tp"] = score.true_positives;
+    json["fp"] = score.false_positives;
+    json["precision"] = roundedToDecimals(score.precision, 6);
+    json["recall"] = roundedToDecimals(score.recall, 6);
+    json["recall_at_100_precision"] = roundedToDecimals(sweep.score.recall, 6);
+    json["threshold_at_100_precision"] = significant(sweep.threshold);
+    json["unmapped"] = unmapped;
+    return printJson(json);
   }
   std::printf("%zu frames (of %zu in the ground truth), %zu with a loop closure there\n",
               score.frames, ground_truth_frames, score.loop_frames);

@@ -1,6 +1,6 @@
 // engram-inspect: reads recorded data sets with Engram's io module and prints what they hold.
 //
-//   engram-inspect [--process] [--quiet-errors] PATH...
+//   engram-inspect [--process] PATH...
 //
 // PATH may be a file (pose graph .g2o/.graph, CARMEN log .clf/.log[.gz|.bz2], TUM or KITTI
 // trajectory .txt, loop-closure ground-truth image *_GT.*, Engram database .db) or a folder (TUM RGB-D layout with
@@ -17,6 +17,8 @@
 #include <engram/rtabmap.hpp>
 #include <engram/storage/sqlite_storage.hpp>
 #include <engram/version.hpp>
+
+#include "command_line.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -202,24 +204,16 @@ void inspect(const fs::path& path, Settings& settings) {
 
 int main(int argc, char** argv) {
   Settings settings;
-  std::vector<fs::path> paths;
-  for (int i = 1; i < argc; ++i) {
-    const std::string argument = argv[i];
-    if (argument == "--process") {
-      settings.process = true;
-    } else if (argument == "-h" || argument == "--help") {
-      std::printf("usage: engram-inspect [--process] PATH...\n");
-      return 0;
-    } else {
-      paths.emplace_back(argument);
-    }
-  }
-  if (paths.empty()) {
-    std::fprintf(stderr, "usage: engram-inspect [--process] PATH...\n");
-    return 2;
-  }
+  std::vector<std::string> paths;
+  CLI::App app("Reads each input (image folder, video, TUM RGB-D session, CARMEN log, pose graph, "
+               "trajectory, map database, ...) and prints what it holds.",
+               "engram-inspect");
+  engram_tools::configureApp(app);
+  app.add_option("PATH", paths, "files or folders (a folder that is no data set is searched recursively)")->required();
+  app.add_flag("--process", settings.process, "also run the inputs through the library");
+  engram_tools::parseOrExit(app, argc, argv);
   std::printf("engram %s\n", engram::kVersion);
-  for (const fs::path& path : paths) inspect(path, settings);
+  for (const std::string& path : paths) inspect(path, settings);
   if (settings.failures > 0) std::fprintf(stderr, "%d input(s) could not be read\n", settings.failures);
   return settings.failures > 0 ? 1 : 0;
 }

@@ -18,7 +18,9 @@
 #include <engram/io/pose_graph_io.hpp>
 #include <engram/storage/sqlite_storage.hpp>
 
-#include "../common/realtime_allocator.hpp"
+#include "command_line.hpp"
+#include "realtime_allocator.hpp"
+#include "tool_output.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -42,83 +44,42 @@ struct Arguments {
 };
 
 [[noreturn]] void usage(const std::string& problem) {
-  std::fprintf(stderr,
-               "engram-optimize: %s\n"
-               "usage: engram-optimize [--strategy toro|gn|toro+gn] [--iterations N] [--root ID] "
-               "[--robust] [--json]\n"
-               "                       IN.g2o|IN.graph|MAP.db [-o OUT.g2o|OUT.graph]\n",
+  std::fprintf(stderr, "engram-optimize: %s\nrun 'engram-optimize --help' for the usage\n",
                problem.c_str());
-  std::exit(2);
-}
-
-long long parseInteger(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  const long long value = std::strtoll(text, &end, 10);
-  if (end == text || *end != '\0') usage(flag + " expects an integer, got '" + text + "'");
-  return value;
+  std::exit(engram_tools::kExitUsageError);
 }
 
 Arguments parse(int argc, char** argv) {
   Arguments arguments;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const auto value = [&]() -> const char* {
-      if (i + 1 >= argc) usage(flag + " expects a value");
-      return argv[++i];
-    };
-    if (flag == "--strategy") {
-      const std::string name = value();
-      const auto strategy = engram::graph::optimizerStrategyFromString(name);
-      if (!strategy) usage("unknown strategy '" + name + "' (toro, gn or toro+gn)");
-      arguments.strategy = *strategy;
-    } else if (flag == "--iterations") {
-      const long long n = parseInteger(flag, value());
-      if (n < 1 || n > 1000000) usage("--iterations must be in [1, 1000000]");
-      arguments.iterations = static_cast<int>(n);
-    } else if (flag == "--root") {
-      arguments.root = parseInteger(flag, value());
-    } else if (flag == "--robust") {
-      arguments.robust = true;
-    } else if (flag == "--json") {
-      arguments.json = true;
-    } else if (flag == "-o") {
-      arguments.output = value();
-    } else if (!flag.empty() && flag[0] == '-') {
-      usage("unknown option " + flag);
-    } else if (arguments.input.empty()) {
-      arguments.input = flag;
-    } else {
-      usage("one input file only (got '" + arguments.input + "' and '" + flag + "')");
-    }
+  CLI::App app("Optimises a pose graph (g2o or TORO file, or the graph of an Engram database) and "
+               "prints the chi2 before and after.",
+               "engram-optimize");
+  engram_tools::configureApp(app);
+  std::string strategy;
+  int iterations = 0;
+  long long root = 0;
+  app.add_option("INPUT", arguments.input, "IN.g2o, IN.graph or MAP.db (read only)")->required();
+  app.add_option("-o", arguments.output, "write the optimised graph")
+      ->type_name("OUT.g2o|OUT.graph");
+  app.add_option("--strategy", strategy, "toro, gn or toro+gn (default)")
+      ->type_name("toro|gn|toro+gn");
+  app.add_option("--iterations", iterations,
+                 "caps TORO's passes and Levenberg-Marquardt's iterations alike")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--root", root, "the fixed node of a graph file (default: the newest)")
+      ->type_name("ID");
+  app.add_flag("--robust", arguments.robust, "Cauchy kernel on the edges");
+  app.add_flag("--json", arguments.json, "print one JSON object");
+  engram_tools::parseOrExit(app, argc, argv);
+  if (app.count("--strategy") > 0) {
+    const auto parsed = engram::graph::optimizerStrategyFromString(strategy);
+    if (!parsed) usage("--strategy: unknown strategy '" + strategy + "' (toro, gn or toro+gn)");
+    arguments.strategy = *parsed;
   }
-  if (arguments.input.empty()) usage("no input file");
+  if (app.count("--iterations") > 0) arguments.iterations = iterations;
+  if (app.count("--root") > 0) arguments.root = root;
   return arguments;
-}
-
-// The text as a JSON string body: quotes, backslashes and control characters escaped.
-std::string jsonEscaped(const std::string& text) {
-  std::string escaped;
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      escaped += '\\';
-      escaped += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char code[8];
-      std::snprintf(code, sizeof code, "\\u%04x", static_cast<unsigned>(c));
-      escaped += code;
-    } else {
-      escaped += c;
-    }
-  }
-  return escaped;
-}
-
-// A number for JSON: null when not finite (JSON has no NaN or infinity).
-std::string jsonNumber(double value) {
-  if (!std::isfinite(value)) return "null";
-  char text[32];
-  std::snprintf(text, sizeof text, "%.9g", value);
-  return text;
 }
 
 bool endsWith(const std::string& text, const std::string& suffix) {
@@ -176,15 +137,18 @@ int main(int argc, char** argv) {
       engram::io::writePoseGraph(optimised, arguments.output);
     }
     const std::string strategy_name(engram::graph::toString(strategy));
-    if (arguments.json) {
-      std::printf(
-          "{\"input\": \"%s\", \"strategy\": \"%s\", \"poses\": %zu, \"edges\": %zu, "
-          "\"chi2_initial\": %s, \"chi2_final\": %s, \"iterations\": %d, \"ms\": %.3f, "
-          "\"converged\": %s}\n",
-          jsonEscaped(arguments.input).c_str(), strategy_name.c_str(), graph.poses.size(),
-          graph.links.size(), jsonNumber(result.chi2_initial).c_str(),
-          jsonNumber(result.chi2_final).c_str(), result.iterations, ms,
-          result.converged ? "true" : "false");
+    if (arguments.json) {  // chi2 with 9 significant digits, the time with 3 decimals
+      engram_tools::Json json;
+      json["input"] = arguments.input;
+      json["strategy"] = strategy_name;
+      json["poses"] = graph.poses.size();
+      json["edges"] = graph.links.size();
+      json["chi2_initial"] = engram_tools::roundedToSignificantDigits(result.chi2_initial, 9);
+      json["chi2_final"] = engram_tools::roundedToSignificantDigits(result.chi2_final, 9);
+      json["iterations"] = result.iterations;
+      json["ms"] = engram_tools::roundedToDecimals(ms, 3);
+      json["converged"] = result.converged;
+      std::printf("%s\n", engram_tools::formatJsonLine(json).c_str());
     } else {
       std::printf("%s: %zu poses, %zu edges\n", arguments.input.c_str(), graph.poses.size(),
                   graph.links.size());

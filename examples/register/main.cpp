@@ -17,6 +17,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "command_line.hpp"
+#include "tool_output.hpp"
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -43,67 +46,68 @@ struct Arguments {
 };
 
 [[noreturn]] void usage(const std::string& problem) {
-  std::fprintf(
-      stderr,
-      "engram-register: %s\n"
-      "usage: engram-register rgbd A_RGB A_DEPTH B_RGB B_DEPTH --camera FX FY CX CY [--depth-scale "
-      "S]\n"
-      "                       [--estimation 3d_to_2d|3d_to_3d] [--max-features N] [--json]\n"
-      "       engram-register scans LOG --from I --to J [--metric point_to_line|point_to_point] "
-      "[--json]\n",
-      problem.c_str());
-  std::exit(2);
+  std::fprintf(stderr, "engram-register: %s\nrun 'engram-register --help' for the usage\n",
+               problem.c_str());
+  std::exit(engram_tools::kExitUsageError);
 }
 
-double parseNumber(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0' || !std::isfinite(value))
-    usage(flag + " expects a number, got '" + text + "'");
-  return value;
-}
-
+// One subcommand per mode, each with only the options it reads.
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
-  for (int i = 1; i < argc; ++i) {
-    const std::string argument = argv[i];
-    const auto next = [&](int count) {
-      if (i + count >= argc) usage(argument + " expects " + std::to_string(count) + " value(s)");
-    };
-    if (argument == "--json") {
-      arguments.json = true;
-    } else if (argument == "--camera") {
-      next(4);
-      std::vector<double> values;
-      for (int k = 0; k < 4; ++k) values.push_back(parseNumber(argument, argv[++i]));
-      arguments.camera = values;
-    } else if (argument == "--depth-scale") {
-      next(1);
-      arguments.depth_scale = parseNumber(argument, argv[++i]);
-      if (!(arguments.depth_scale > 0.0)) usage("--depth-scale must be > 0");
-    } else if (argument == "--estimation") {
-      next(1);
-      arguments.estimation = argv[++i];
-    } else if (argument == "--metric") {
-      next(1);
-      arguments.metric = argv[++i];
-    } else if (argument == "--max-features") {
-      next(1);
-      const double value = parseNumber(argument, argv[++i]);
-      if (value < 1 || value > 100000 || value != std::floor(value))
-        usage("--max-features expects an integer in [1, 100000]");
-      arguments.max_features = static_cast<int>(value);
-    } else if (argument == "--from" || argument == "--to") {
-      next(1);
-      const double value = parseNumber(argument, argv[++i]);
-      if (value < 0 || value > 1e12 || value != std::floor(value))
-        usage(argument + " expects a scan index >= 0");
-      (argument == "--from" ? arguments.from : arguments.to) = static_cast<long>(value);
-    } else if (argument.rfind("--", 0) == 0) {
-      usage("unknown option " + argument);
-    } else {
-      arguments.positional.push_back(argument);
-    }
+  CLI::App app("Registers two RGB-D frames (visual words, RANSAC) or two scans of a CARMEN log "
+               "(2D ICP from the odometry guess) and prints T_a_b. Exit status: 0 accepted, 1 "
+               "rejected, 2 bad input.",
+               "engram-register");
+  engram_tools::configureApp(app);
+  std::vector<std::string> files(4);
+  std::vector<double> camera;
+  long long from = -1, to = -1;
+  CLI::App* rgbd = app.add_subcommand("rgbd", "two RGB-D frames");
+  for (std::size_t k = 0; k < 4; ++k) {
+    const char* names[] = {"A_RGB", "A_DEPTH", "B_RGB", "B_DEPTH"};
+    rgbd->add_option(names[k], files[k])->required();
+  }
+  rgbd->add_option("--camera", camera, "pinhole intrinsics (pixels)")
+      ->type_name("FX FY CX CY")
+      ->expected(4)
+      ->required();
+  rgbd->add_option("--depth-scale", arguments.depth_scale,
+                   "16-bit depth value * S = metres (default 0.001)")
+      ->type_name("S")
+      ->check(CLI::PositiveNumber);
+  rgbd->add_option("--estimation", arguments.estimation, "3d_to_2d (default) or 3d_to_3d")
+      ->type_name("3d_to_2d|3d_to_3d");
+  rgbd->add_option("--max-features", arguments.max_features, "features per image")
+      ->type_name("N")
+      ->check(CLI::Range(1, 100000));
+  rgbd->add_flag("--json", arguments.json, "print one JSON object");
+  CLI::App* scans = app.add_subcommand("scans", "two scans of a CARMEN log");
+  scans->add_option("LOG", files[0], "the CARMEN log")->required();
+  scans->add_option("--from", from, "the first scan (laser lines count from 0)")
+      ->type_name("I")
+      ->required()
+      ->check(CLI::Range(0LL, 1000000000000LL));
+  scans->add_option("--to", to, "the second scan")
+      ->type_name("J")
+      ->required()
+      ->check(CLI::Range(0LL, 1000000000000LL));
+  scans->add_option("--metric", arguments.metric, "point_to_line (default) or point_to_point")
+      ->type_name("point_to_line|point_to_point");
+  scans->add_flag("--json", arguments.json, "print one JSON object");
+  if (argc >= 2 && argv[1][0] != '-' && app.get_subcommand_no_throw(argv[1]) == nullptr)
+    usage("unknown mode '" + std::string(argv[1]) + "' (rgbd or scans)");
+  engram_tools::parseOrExit(app, argc, argv);
+  const std::vector<CLI::App*> chosen = app.get_subcommands();
+  if (chosen.empty()) usage("a mode is required: rgbd or scans");
+  const std::string mode = chosen.front()->get_name();
+  arguments.positional = {mode};
+  if (mode == "rgbd") {
+    arguments.positional.insert(arguments.positional.end(), files.begin(), files.end());
+    arguments.camera = camera;
+  } else {
+    arguments.positional.push_back(files[0]);
+    arguments.from = static_cast<long>(from);
+    arguments.to = static_cast<long>(to);
   }
   return arguments;
 }
@@ -233,29 +237,27 @@ Outcome registerScans(const Arguments& arguments) {
   return outcome;
 }
 
-std::string jsonEscape(const std::string& text) {
-  std::string escaped;
-  for (const char character : text) {
-    if (character == '"' || character == '\\') escaped += '\\';
-    if (static_cast<unsigned char>(character) < 0x20) continue;
-    escaped += character;
-  }
-  return escaped;
-}
-
 void print(const Outcome& outcome, const std::string& mode, bool json) {
   const engram::XyzRpy pose = engram::toXyzRpy(outcome.result.transform);
   const std::string status(engram::registration::toString(outcome.result.status));
-  if (json) {
-    std::printf(
-        "{\"mode\": \"%s\", \"status\": \"%s\", \"x\": %.6f, \"y\": %.6f, \"z\": %.6f, \"roll\": "
-        "%.6f, "
-        "\"pitch\": %.6f, \"yaw\": %.6f, \"inliers\": %d, \"rmse\": %.6f, \"rmse_unit\": \"%s\", "
-        "\"ms\": %.3f, \"prepare_ms\": %.3f, "
-        "\"message\": \"%s\"}\n",
-        mode.c_str(), status.c_str(), pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw,
-        outcome.result.inliers, outcome.result.inlier_rmse, outcome.rmse_unit, outcome.ms,
-        outcome.prepare_ms, jsonEscape(outcome.result.message).c_str());
+  if (json) {  // 6 decimals for the pose and the rmse, 3 for the times
+    using engram_tools::roundedToDecimals;
+    engram_tools::Json object;
+    object["mode"] = mode;
+    object["status"] = status;
+    object["x"] = roundedToDecimals(pose.x, 6);
+    object["y"] = roundedToDecimals(pose.y, 6);
+    object["z"] = roundedToDecimals(pose.z, 6);
+    object["roll"] = roundedToDecimals(pose.roll, 6);
+    object["pitch"] = roundedToDecimals(pose.pitch, 6);
+    object["yaw"] = roundedToDecimals(pose.yaw, 6);
+    object["inliers"] = outcome.result.inliers;
+    object["rmse"] = roundedToDecimals(outcome.result.inlier_rmse, 6);
+    object["rmse_unit"] = outcome.rmse_unit;
+    object["ms"] = roundedToDecimals(outcome.ms, 3);
+    object["prepare_ms"] = roundedToDecimals(outcome.prepare_ms, 3);
+    object["message"] = outcome.result.message;
+    std::printf("%s\n", engram_tools::formatJsonLine(object).c_str());
     return;
   }
   std::printf("status      %s%s%s\n", status.c_str(), outcome.result.message.empty() ? "" : ": ",

@@ -9,60 +9,33 @@
 #include <engram/report/report.hpp>
 #include <engram/storage/sqlite_storage.hpp>
 
-#include <cmath>
+#include "command_line.hpp"
+
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <string>
 
-namespace {
-
-[[noreturn]] void usage(const std::string& problem) {
-  std::fprintf(stderr,
-               "engram-report: %s\n"
-               "usage: engram-report MAP.db [--out DIR] [--time-limit-ms T] [--no-cloud] "
-               "[--json]\n",
-               problem.c_str());
-  std::exit(2);
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
   std::string database;
   std::string out;
   bool json = false;
   engram::report::ReportOptions options;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const auto value = [&]() -> const char* {
-      if (i + 1 >= argc) usage(flag + " expects a value");
-      return argv[++i];
-    };
-    if (flag == "--out") {
-      out = value();
-    } else if (flag == "--time-limit-ms") {
-      const char* text = value();
-      char* end = nullptr;
-      options.time_limit_ms = std::strtod(text, &end);
-      if (end == text || *end != '\0' || !(options.time_limit_ms >= 0.0) ||
-          !std::isfinite(options.time_limit_ms)) {
-        usage("--time-limit-ms expects a number >= 0, got '" + std::string(text) + "'");
-      }
-    } else if (flag == "--no-cloud") {
-      options.write_cloud = false;
-    } else if (flag == "--json") {
-      json = true;
-    } else if (!flag.empty() && flag[0] == '-') {
-      usage("unknown option " + flag);
-    } else if (database.empty()) {
-      database = flag;
-    } else {
-      usage("one database, got '" + database + "' and '" + flag + "'");
-    }
-  }
-  if (database.empty()) usage("missing MAP.db");
+  CLI::App app("The figures and summary of a map database (opened read-only).", "engram-report");
+  engram_tools::configureApp(app);
+  app.add_option("MAP.db", database, "the map database")->required();
+  app.add_option("--out", out, "the report folder (default: MAP_report beside MAP.db)")
+      ->type_name("DIR");
+  app.add_option("--time-limit-ms", options.time_limit_ms,
+                 "the time limit T drawn on the processing-time figure, ms (default: as recorded)")
+      ->type_name("T")
+      ->check(CLI::NonNegativeNumber);
+  bool no_cloud = false;
+  app.add_flag("--no-cloud", no_cloud, "do not write cloud.ply");
+  app.add_flag("--json", json, "print the summary as JSON instead of Markdown");
+  engram_tools::parseOrExit(app, argc, argv);
+  if (no_cloud) options.write_cloud = false;
   if (out.empty()) {
     const std::filesystem::path path(database);
     out = (path.parent_path() / (path.stem().string() + "_report")).string();

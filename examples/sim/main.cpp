@@ -14,6 +14,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "command_line.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -29,42 +31,8 @@
 namespace {
 
 [[noreturn]] void usage(const std::string& problem) {
-  std::fprintf(stderr,
-               "engram-sim: %s\n"
-               "usage: engram-sim [--sessions N] [--seed S] [--frames N] [--rate HZ] [--plan FILE] "
-               "[--size WxH]\n"
-               "                  [--textures DIR] [--no-laser] [--no-depth] [--depth-noise M]\n"
-               "                  [--laser-noise M] [--odometry-noise SCALE] --out DIR\n",
-               problem.c_str());
-  std::exit(2);
-}
-
-double parseNumber(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  const double value = std::strtod(text, &end);
-  if (end == text || *end != '\0' || !std::isfinite(value))
-    usage(flag + " expects a number, got '" + text + "'");
-  return value;
-}
-
-double parseNonNegative(const std::string& flag, const char* text) {
-  const double value = parseNumber(flag, text);
-  if (value < 0.0) usage(flag + " must be >= 0, got '" + std::string(text) + "'");
-  return value;
-}
-
-// A whole number in [minimum, maximum]; "2.5", "-1" or "1e30" are refused, not truncated.
-unsigned long long parseCount(const std::string& flag, const char* text, unsigned long long minimum,
-                              unsigned long long maximum) {
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long value = std::strtoull(text, &end, 10);
-  if (end == text || *end != '\0' || text[0] == '-' || errno == ERANGE || value < minimum ||
-      value > maximum) {
-    usage(flag + " expects a whole number in [" + std::to_string(minimum) + ", " +
-          std::to_string(maximum) + "], got '" + text + "'");
-  }
-  return value;
+  std::fprintf(stderr, "engram-sim: %s\nrun 'engram-sim --help' for the usage\n", problem.c_str());
+  std::exit(engram_tools::kExitUsageError);
 }
 
 bool isImageFile(const std::filesystem::path& path) {
@@ -81,51 +49,62 @@ int main(int argc, char** argv) {
   std::string out;
   std::string plan_file;
   std::string textures;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    const auto value = [&]() -> const char* {
-      if (i + 1 >= argc) usage(flag + " expects a value");
-      return argv[++i];
-    };
-    if (flag == "--sessions") {
-      options.sessions = static_cast<int>(parseCount(flag, value(), 1, 1000));
-    } else if (flag == "--seed") {
-      options.seed = parseCount(flag, value(), 0, std::numeric_limits<std::uint64_t>::max());
-    } else if (flag == "--frames") {
-      options.max_frames = static_cast<long>(parseCount(flag, value(), 1, 100000000));
-    } else if (flag == "--rate") {
-      options.motion.rate_hz = parseNumber(flag, value());
-      if (!(options.motion.rate_hz > 0.0)) usage("--rate must be > 0");
-    } else if (flag == "--plan") {
-      plan_file = value();
-    } else if (flag == "--size") {
-      const std::string size = value();
-      int width = 0;
-      int height = 0;
-      if (std::sscanf(size.c_str(), "%dx%d", &width, &height) != 2 || width < 8 || height < 8) {
-        usage("--size expects WxH, e.g. 320x240");
-      }
-      options.camera = engram::sim::cameraOfSize(options.camera, cv::Size(width, height));
-    } else if (flag == "--textures") {
-      textures = value();
-    } else if (flag == "--no-laser") {
-      options.render_laser = false;
-    } else if (flag == "--no-depth") {
-      options.render_depth = false;
-    } else if (flag == "--depth-noise") {
-      options.depth.noise = parseNonNegative(flag, value());
-    } else if (flag == "--laser-noise") {
-      options.laser.range_noise = parseNonNegative(flag, value());
-    } else if (flag == "--odometry-noise") {
-      const double scale = parseNonNegative(flag, value());
-      const engram::sim::OdometryNoise defaults;
-      options.odometry = {defaults.translation * scale, defaults.lateral * scale,
-                          defaults.rotation * scale, defaults.rotation_per_metre * scale};
-    } else if (flag == "--out") {
-      out = value();
-    } else {
-      usage("unknown option " + flag);
+  CLI::App app("Renders the simulated multi-session building (RGB-D, a 2D laser, drifting "
+               "odometry, ground truth) into TUM RGB-D session folders and the loop-closure "
+               "ground truth.",
+               "engram-sim");
+  engram_tools::configureApp(app);
+  std::string size;
+  double odometry_noise = 1.0;
+  bool no_laser = false, no_depth = false;
+  app.add_option("--out", out, "the world folder (session_N/, loop-closure ground truth)")
+      ->type_name("DIR")
+      ->required();
+  app.add_option("--sessions", options.sessions, "sessions to render (default: all of the plan)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--seed", options.seed, "random seed (default 1)")->type_name("S");
+  app.add_option("--frames", options.max_frames, "at most N frames per session")
+      ->type_name("N")
+      ->check(CLI::Range(1L, 100000000L));
+  app.add_option("--rate", options.motion.rate_hz, "frame rate (default 1)")
+      ->type_name("HZ")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--plan", plan_file, "a floor plan (docs/floor_plan.md) instead of the built-in one")
+      ->type_name("FILE");
+  app.add_option("--size", size, "image size (default 640x480)")->type_name("WxH");
+  app.add_option("--textures", textures, "wall photos (.png, .jpg, .bmp) instead of the built-in")
+      ->type_name("DIR");
+  app.add_flag("--no-laser", no_laser, "no laser scans");
+  app.add_flag("--no-depth", no_depth, "no depth images");
+  app.add_option("--depth-noise", options.depth.noise, "depth noise (m, default 0)")
+      ->type_name("M")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--laser-noise", options.laser.range_noise, "laser range noise (m, default 0.01)")
+      ->type_name("M")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--odometry-noise", odometry_noise,
+                 "scales the odometry drift of sim::OdometryNoise (0: perfect odometry)")
+      ->type_name("SCALE")
+      ->check(CLI::NonNegativeNumber);
+  engram_tools::parseOrExit(app, argc, argv);
+  if (!size.empty()) {
+    int width = 0;
+    int height = 0;
+    char rest = '\0';
+    if (std::sscanf(size.c_str(), "%dx%d%c", &width, &height, &rest) != 2 || width < 8 ||
+        height < 8) {
+      usage("--size expects WxH, e.g. 320x240, got '" + size + "'");
     }
+    options.camera = engram::sim::cameraOfSize(options.camera, cv::Size(width, height));
+  }
+  if (no_laser) options.render_laser = false;
+  if (no_depth) options.render_depth = false;
+  if (app.count("--odometry-noise") > 0) {
+    const engram::sim::OdometryNoise defaults;
+    options.odometry = {defaults.translation * odometry_noise, defaults.lateral * odometry_noise,
+                        defaults.rotation * odometry_noise,
+                        defaults.rotation_per_metre * odometry_noise};
   }
   if (out.empty()) usage("--out DIR is required");
   try {
