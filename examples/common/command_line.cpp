@@ -47,6 +47,16 @@ void parseOrExit(CLI::App& app, int argc, char** argv) {
   }
 }
 
+void rejectUnknownSubcommand(CLI::App& app, int argc, char** argv, const std::string& kind) {
+  if (argc < 2 || argv[1][0] == '-') return;
+  std::string names;
+  for (const CLI::App* command : app.get_subcommands([](CLI::App*) { return true; })) {
+    if (command->get_name() == argv[1]) return;
+    names += (names.empty() ? "" : ", ") + command->get_name();
+  }
+  exitWithUsageError(app, "unknown " + kind + " '" + argv[1] + "' (" + names + ")");
+}
+
 MappingOptionFlags::MappingOptionFlags(CLI::App& app, const std::vector<Alias>& aliases,
                                        bool with_config_file)
     : app_(app) {

@@ -33,6 +33,11 @@ void configureApp(CLI::App& app);
 /// exits with kExitUsageError.
 void parseOrExit(CLI::App& app, int argc, char** argv);
 
+/// For tools with subcommands: when the first argument is neither an option nor one of `app`'s
+/// subcommands, exits with "unknown <kind> 'NAME' (<the subcommands>)" (CLI11 alone would call
+/// it an extra argument).
+void rejectUnknownSubcommand(CLI::App& app, int argc, char** argv, const std::string& kind);
+
 /// Prints "<tool>: <problem>" and the usage hint to stderr and exits with kExitUsageError.
 [[noreturn]] void exitWithUsageError(const CLI::App& app, const std::string& problem);
 

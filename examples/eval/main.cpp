@@ -125,8 +125,7 @@ Arguments parse(int argc, char** argv) {
   CLI::App* lcd = app.add_subcommand("lcd", "loop closures of a map database against a "
                                             "ground-truth matrix, frame by frame");
   files(lcd, "GT_MATRIX", "MAP.db");
-  if (argc >= 2 && argv[1][0] != '-' && app.get_subcommand_no_throw(argv[1]) == nullptr)
-    usage("unknown command '" + std::string(argv[1]) + "' (" + commands + ")");
+  engram_tools::rejectUnknownSubcommand(app, argc, argv, "command");
   engram_tools::parseOrExit(app, argc, argv);
   const std::vector<CLI::App*> chosen = app.get_subcommands();
   if (chosen.empty()) usage("missing command (" + commands + ")");

@@ -94,8 +94,7 @@ Arguments parseArguments(int argc, char** argv) {
   scans->add_option("--metric", arguments.metric, "point_to_line (default) or point_to_point")
       ->type_name("point_to_line|point_to_point");
   scans->add_flag("--json", arguments.json, "print one JSON object");
-  if (argc >= 2 && argv[1][0] != '-' && app.get_subcommand_no_throw(argv[1]) == nullptr)
-    usage("unknown mode '" + std::string(argv[1]) + "' (rgbd or scans)");
+  engram_tools::rejectUnknownSubcommand(app, argc, argv, "mode");
   engram_tools::parseOrExit(app, argc, argv);
   const std::vector<CLI::App*> chosen = app.get_subcommands();
   if (chosen.empty()) usage("a mode is required: rgbd or scans");
