@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "the world folder (session_N/, loop-closure ground truth)")
       ->type_name("DIR")
       ->required();
-  app.add_option("--sessions", options.sessions, "sessions to render (default: all of the plan)")
+  app.add_option("--sessions", options.sessions, "the plan's first N sessions (default 5)")
       ->type_name("N")
       ->check(CLI::Range(1, 1000));
   app.add_option("--seed", options.seed, "random seed (default 1)")->type_name("S");
