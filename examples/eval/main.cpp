@@ -18,51 +18,18 @@
 // laser line of RAW_LOG, in its order (a clock that repeats cannot tell them apart). MAP.db is
 // scored frame by frame in the order it processed them, on the first as many frames of GT_MATRIX.
 // Exit status: 0 on success, 2 on bad input.
-#include <engram/core/errors.hpp>
-#include <engram/eval/loop_closure_evaluation.hpp>
-#include <engram/eval/relations.hpp>
-#include <engram/eval/trajectory_evaluation.hpp>
-#include <engram/io/carmen.hpp>
-#include <engram/io/loop_closure_ground_truth.hpp>
-#include <engram/io/relations_io.hpp>
-#include <engram/io/trajectory_io.hpp>
-#include <engram/storage/sqlite_storage.hpp>
-
 #include "command_line.hpp"
-#include "tool_output.hpp"
+#include "commands.hpp"
 
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
-#include <fstream>
-#include <map>
-#include <optional>
-#include <set>
-#include <sstream>
 #include <string>
 #include <vector>
 
 namespace {
 
-constexpr double kDegreesPerRadian = 180.0 / M_PI;
-
-using engram_tools::Json;
-
-struct Arguments {
-  std::string command;
-  std::vector<std::string> inputs = {"", ""};
-  std::optional<double> max_difference;
-  double offset = 0.0;
-  bool align = true;
-  bool scale = false;
-  double delta = 1.0;
-  engram::eval::DeltaUnit unit = engram::eval::DeltaUnit::kFrames;
-  std::optional<std::string> gt_times, est_times;
-  std::optional<std::string> scans;  ///< relations: the raw log REL's scans come from
-  bool json = false;
-};
+using eval_tool::Arguments;
 
 [[noreturn]] void usage(const std::string& problem) {
   std::fprintf(stderr, "engram-eval: %s\nrun 'engram-eval --help' for the usage\n",
@@ -141,340 +108,27 @@ Arguments parse(int argc, char** argv) {
   return arguments;
 }
 
-bool endsWith(const std::string& text, const std::string& suffix) {
-  return text.size() >= suffix.size() &&
-         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
-bool isCarmenLog(const std::string& path) {
-  std::string name = path;
-  for (const char* compression : {".gz", ".bz2"}) {
-    if (endsWith(name, compression)) name.resize(name.size() - std::string(compression).size());
-  }
-  return endsWith(name, ".clf") || endsWith(name, ".log");
-}
-
-// The number of fields on the first line that is not blank or a comment (0 when none).
-std::size_t fieldsOnFirstLine(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw engram::IoError(path, "cannot open for reading");
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream words(line);
-    std::string word;
-    if (!(words >> word) || word[0] == '#') continue;
-    std::size_t count = 1;
-    while (words >> word) ++count;
-    return count;
-  }
-  return 0;
-}
-
-engram::io::Trajectory laserPoses(const std::string& path) {
-  engram::io::CarmenReadOptions options;
-  options.skip_unknown_messages = true;
-  const engram::io::CarmenLog log = engram::io::readCarmenLog(path, options);
-  engram::io::Trajectory trajectory;
-  for (const auto& laser : log.lasers) {
-    // The front laser (FLASER, ROBOTLASER1): a rear laser has a pose of its own.
-    if (laser.source != engram::io::CarmenLaser::Source::kRearLaser)
-      trajectory.push_back({laser.logger_stamp, laser.T_world_laser});
-  }
-  return trajectory;
-}
-
-bool isKitti(const std::string& path) {
-  return !isCarmenLog(path) && fieldsOnFirstLine(path) == 12;
-}
-
-engram::io::Trajectory readTrajectory(const std::string& path,
-                                      const std::optional<std::string>& times) {
-  if (isCarmenLog(path)) return laserPoses(path);
-  if (isKitti(path)) return engram::io::readKittiTrajectory(path, times);
-  return engram::io::readTumTrajectory(path);
-}
-
-// Ground truth and estimate for ate / rpe. A KITTI file without times is stamped by line
-// number: it may only be compared with another such file, or take the other's times file when
-// the other is KITTI too (KITTI's times.txt holds for every file of a sequence).
-std::pair<engram::io::Trajectory, engram::io::Trajectory> readPair(const Arguments& arguments) {
-  const std::string& gt = arguments.inputs[0];
-  const std::string& est = arguments.inputs[1];
-  std::optional<std::string> gt_times = arguments.gt_times, est_times = arguments.est_times;
-  const bool gt_kitti = isKitti(gt), est_kitti = isKitti(est);
-  if (gt_kitti && est_kitti) {
-    if (!gt_times) gt_times = est_times;
-    if (!est_times) est_times = gt_times;
-  }
-  const bool gt_indexed = gt_kitti && !gt_times, est_indexed = est_kitti && !est_times;
-  if (gt_indexed != est_indexed) {
-    throw engram::DataError((gt_indexed ? gt : est) +
-                            " is a KITTI file stamped by line number and the other has times: "
-                            "give it a times file (--gt-times / --est-times)");
-  }
-  return {readTrajectory(gt, gt_times), readTrajectory(est, est_times)};
-}
-
-engram::io::AssociationOptions association(const Arguments& arguments) {
-  engram::io::AssociationOptions options;
-  if (arguments.max_difference) options.max_difference = *arguments.max_difference;
-  options.offset = arguments.offset;
-  return options;
-}
-
-void printStatistics(const char* name, const engram::eval::ErrorStatistics& s, double factor,
-                     const char* unit) {
-  std::printf("%s: rmse %.6f %s, mean %.6f, median %.6f, std %.6f, min %.6f, max %.6f (%zu)\n",
-              name, s.rmse * factor, unit, s.mean * factor, s.median * factor, s.std * factor,
-              s.min * factor, s.max * factor, s.count);
-}
-
-// Numbers with the 9 significant digits the tool has always printed.
-double significant(double value) { return engram_tools::roundedToSignificantDigits(value, 9); }
-
-Json jsonStatistics(const engram::eval::ErrorStatistics& s) {
-  Json json;
-  json["count"] = s.count;
-  json["rmse"] = significant(s.rmse);
-  json["mean"] = significant(s.mean);
-  json["median"] = significant(s.median);
-  json["std"] = significant(s.std);
-  json["min"] = significant(s.min);
-  json["max"] = significant(s.max);
-  return json;
-}
-
-void printJson(const Json& json) {
-  std::printf("%s\n", engram_tools::formatJsonLine(json).c_str());
-}
-
-void ate(const Arguments& arguments) {
-  engram::eval::AteOptions options;
-  options.association = association(arguments);
-  options.align = arguments.align;
-  options.with_scale = arguments.scale;
-  const auto [truth, estimate] = readPair(arguments);
-  const engram::eval::AteResult result =
-      engram::eval::absoluteTrajectoryError(truth, estimate, options);
-  if (arguments.json) {
-    Json json;
-    json["pairs"] = result.pairs.size();
-    json["scale"] = significant(result.alignment.scale);
-    json["translation_m"] = jsonStatistics(result.translation);
-    return printJson(json);
-  }
-  std::printf("%zu of %zu ground-truth and %zu estimated poses associated\n", result.pairs.size(),
-              truth.size(), estimate.size());
-  if (arguments.scale) std::printf("scale %.6f\n", result.alignment.scale);
-  printStatistics("absolute trajectory error", result.translation, 1.0, "m");
-}
-
-void rpe(const Arguments& arguments) {
-  engram::eval::RpeOptions options;
-  options.association = association(arguments);
-  options.delta = arguments.delta;
-  options.unit = arguments.unit;
-  const auto [truth, estimate] = readPair(arguments);
-  const engram::eval::RpeResult result = engram::eval::relativePoseError(truth, estimate, options);
-  if (arguments.json) {
-    Json json;
-    json["pairs"] = result.pairs;
-    json["translation_m"] = jsonStatistics(result.translation);
-    json["rotation_rad"] = jsonStatistics(result.rotation);
-    return printJson(json);
-  }
-  std::printf("%zu estimated poses with ground truth, %zu pairs %g %s apart\n", result.pairs,
-              result.translation.count, arguments.delta,
-              arguments.unit == engram::eval::DeltaUnit::kFrames    ? "frames"
-              : arguments.unit == engram::eval::DeltaUnit::kSeconds ? "s"
-                                                                    : "m");
-  printStatistics("translation", result.translation, 1.0, "m");
-  printStatistics("rotation", result.rotation, kDegreesPerRadian, "deg");
-}
-
-void kitti(const Arguments& arguments) {
-  const engram::eval::KittiOdometryError result =
-      engram::eval::kittiOdometryError(engram::io::readKittiTrajectory(arguments.inputs[0]),
-                                       engram::io::readKittiTrajectory(arguments.inputs[1]));
-  if (arguments.json) {
-    Json json;
-    json["segments"] = result.segments;
-    json["translation_percent"] = significant(result.translation_percent);
-    json["rotation_deg_per_m"] = significant(result.rotation_deg_per_m);
-    return printJson(json);
-  }
-  std::printf("%zu segments of 100 to 800 m\n", result.segments);
-  std::printf("translation error %.4f %%, rotation error %.6f deg/m\n", result.translation_percent,
-              result.rotation_deg_per_m);
-}
-
-// The front laser lines of a log (a rear laser has a pose of its own).
-std::vector<engram::io::CarmenLaser> frontLasers(const std::string& path) {
-  engram::io::CarmenReadOptions options;
-  options.skip_unknown_messages = true;
-  std::vector<engram::io::CarmenLaser> lasers;
-  for (engram::io::CarmenLaser& laser : engram::io::readCarmenLog(path, options).lasers) {
-    if (laser.source != engram::io::CarmenLaser::Source::kRearLaser)
-      lasers.push_back(std::move(laser));
-  }
-  return lasers;
-}
-
-// --scans RAW_LOG: the corrected log's scans are those of the raw log (the same readings), so
-// each is found there by its readings (the nearest in time among identical ones), and the
-// estimate's k-th pose is the raw log's k-th laser line. Both are then stamped with k. The
-// Intel log needs it: its clock repeats, 599 of the 910 corrected stamps have several raw
-// scans within 0.05 s, so matching by stamp pairs a relation with the wrong scans.
-void stampByScans(const std::string& reference, const std::string& raw_log,
-                  const std::string& estimate_path, engram::io::Trajectory& reference_poses,
-                  engram::io::Trajectory& estimate) {
-  const std::vector<engram::io::CarmenLaser> raw = frontLasers(raw_log);
-  if (estimate.size() != raw.size()) {
-    throw engram::DataError(estimate_path + ": " + std::to_string(estimate.size()) +
-                            " poses, violated: one per laser line of " + raw_log + " (" +
-                            std::to_string(raw.size()) + ")");
-  }
-  std::map<std::vector<float>, std::vector<std::size_t>> by_readings;
-  for (std::size_t k = 0; k < raw.size(); ++k) by_readings[raw[k].scan.ranges].push_back(k);
-  const std::vector<engram::io::CarmenLaser> corrected = frontLasers(reference);
-  reference_poses.clear();
-  for (std::size_t c = 0; c < corrected.size(); ++c) {
-    const auto found = by_readings.find(corrected[c].scan.ranges);
-    if (found == by_readings.end()) {
-      throw engram::DataError(reference + ": laser line " + std::to_string(c + 1) + " (stamp " +
-                              std::to_string(corrected[c].logger_stamp) +
-                              "): its readings are not a scan of " + raw_log);
-    }
-    const double stamp = corrected[c].logger_stamp;
-    const std::size_t k = *std::min_element(
-        found->second.begin(), found->second.end(), [&](std::size_t a, std::size_t b) {
-          return std::abs(raw[a].logger_stamp - stamp) < std::abs(raw[b].logger_stamp - stamp);
-        });
-    reference_poses.push_back({static_cast<double>(k), corrected[c].T_world_laser});
-  }
-  for (std::size_t k = 0; k < estimate.size(); ++k) estimate[k].stamp = static_cast<double>(k);
-}
-
-void relations(const Arguments& arguments) {
-  const std::string& reference = arguments.inputs[0];
-  engram::io::Trajectory estimate = readTrajectory(arguments.inputs[1], std::nullopt);
-  engram::eval::RelationsOptions options;
-  if (arguments.max_difference) options.max_difference = *arguments.max_difference;
-  std::vector<engram::eval::Relation> relations;
-  if (arguments.scans) {
-    if (!isCarmenLog(reference)) usage("--scans needs REL to be a CARMEN log");
-    engram::io::Trajectory reference_poses;
-    stampByScans(reference, *arguments.scans, arguments.inputs[1], reference_poses, estimate);
-    relations = engram::eval::consecutiveRelations(reference_poses);
-    options.max_difference = 0.5;  // the stamps are line numbers
-  } else {
-    relations = isCarmenLog(reference) ? engram::eval::consecutiveRelations(laserPoses(reference))
-                                       : engram::io::readRelations(reference);
-  }
-  engram::eval::RelationsResult result;
-  try {
-    result = engram::eval::evaluateRelations(relations, estimate, options);
-  } catch (const engram::DataError& error) {
-    // Say where the two clocks are: a reference written with other stamps (e.g. "1.13486e+09",
-    // too few digits) cannot match.
-    char ranges[256] = "";
-    if (!relations.empty() && !estimate.empty()) {
-      std::snprintf(ranges, sizeof ranges, "; %s has stamps %.6f to %.6f, %s %.6f to %.6f",
-                    reference.c_str(), relations.front().first_stamp, relations.back().second_stamp,
-                    arguments.inputs[1].c_str(), estimate.front().stamp, estimate.back().stamp);
-    }
-    throw engram::DataError(std::string(error.what()) + ranges);
-  }
-  if (arguments.json) {
-    Json json;
-    json["relations"] = result.relations;
-    json["evaluated"] = result.evaluated;
-    json["translation_m"] = jsonStatistics(result.translation);
-    json["rotation_rad"] = jsonStatistics(result.rotation);
-    json["translation_squared_m2"] = jsonStatistics(result.translation_squared);
-    json["rotation_squared_rad2"] = jsonStatistics(result.rotation_squared);
-    return printJson(json);
-  }
-  std::printf("%zu of %zu relations evaluated\n", result.evaluated, result.relations);
-  std::printf("translational error: %.6f +- %.6f m (max %.6f); squared %.6f +- %.6f m^2\n",
-              result.translation.mean, result.translation.std, result.translation.max,
-              result.translation_squared.mean, result.translation_squared.std);
-  const double d = kDegreesPerRadian;
-  std::printf("rotational error: %.6f +- %.6f deg (max %.6f); squared %.6f +- %.6f deg^2\n",
-              result.rotation.mean * d, result.rotation.std * d, result.rotation.max * d,
-              result.rotation_squared.mean * d * d, result.rotation_squared.std * d * d);
-}
-
-void lcd(const Arguments& arguments) {
-  engram::io::LoopClosureGroundTruth truth =
-      engram::io::readLoopClosureGroundTruth(arguments.inputs[0]);
-  engram::storage::SqliteStorageOptions storage_options;
-  storage_options.read_only = true;
-  const engram::storage::SqliteStorage storage(arguments.inputs[1], storage_options);
-  std::size_t unmapped = 0;
-  const std::vector<engram::eval::FrameDetection> detections =
-      engram::eval::detectionsFromStatistics(storage.statistics(), &unmapped);
-  if (detections.size() > truth.frameCount()) {
-    throw engram::DataError(arguments.inputs[1] + " holds " + std::to_string(detections.size()) +
-                            " frames but the ground truth " + arguments.inputs[0] + " only " +
-                            std::to_string(truth.frameCount()));
-  }
-  // A database of the first N frames of a run is scored on the first N frames of its ground
-  // truth (e.g. two of the five simulated sessions).
-  const std::size_t ground_truth_frames = truth.frameCount();
-  if (detections.size() < ground_truth_frames) {
-    const int n = static_cast<int>(detections.size());
-    truth = engram::io::LoopClosureGroundTruth(truth.matrix()(cv::Rect(0, 0, n, n)).clone());
-  }
-  const engram::eval::LoopClosureScore score = engram::eval::scoreDetections(truth, detections);
-  const engram::eval::PrecisionSweep sweep =
-      engram::eval::bestRecallAtFullPrecision(truth, detections);
-  if (arguments.json) {
-    using engram_tools::roundedToDecimals;
-    Json json;
-    json["frames"] = score.frames;
-    json["loop_frames"] = score.loop_frames;
-    json["tp"] = score.true_positives;
-    json["fp"] = score.false_positives;
-    json["precision"] = roundedToDecimals(score.precision, 6);
-    json["recall"] = roundedToDecimals(score.recall, 6);
-    json["recall_at_100_precision"] = roundedToDecimals(sweep.score.recall, 6);
-    json["threshold_at_100_precision"] = significant(sweep.threshold);
-    json["unmapped"] = unmapped;
-    return printJson(json);
-  }
-  std::printf("%zu frames (of %zu in the ground truth), %zu with a loop closure there\n",
-              score.frames, ground_truth_frames, score.loop_frames);
-  std::printf("accepted: %zu true, %zu false; precision %.2f %%, recall %.2f %%\n",
-              score.true_positives, score.false_positives, 100.0 * score.precision,
-              100.0 * score.recall);
-  std::printf("recall at 100 %% precision %.2f %% (hypothesis threshold %.4f)\n",
-              100.0 * sweep.score.recall, sweep.threshold);
-  if (unmapped > 0)
-    std::printf("%zu detections name nodes that no recorded frame created\n", unmapped);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   const Arguments arguments = parse(argc, argv);
   try {
     if (arguments.command == "ate") {
-      ate(arguments);
+      eval_tool::ate(arguments);
     } else if (arguments.command == "rpe") {
-      rpe(arguments);
+      eval_tool::rpe(arguments);
     } else if (arguments.command == "kitti") {
-      kitti(arguments);
+      eval_tool::kitti(arguments);
     } else if (arguments.command == "relations") {
-      relations(arguments);
+      eval_tool::relations(arguments);
     } else if (arguments.command == "lcd") {
-      lcd(arguments);
+      eval_tool::lcd(arguments);
     } else {
       usage("unknown command '" + arguments.command + "' (ate, rpe, kitti, relations or lcd)");
     }
   } catch (const std::exception& error) {
     std::fprintf(stderr, "engram-eval: %s\n", error.what());
-    return 2;
+    return engram_tools::kExitUsageError;
   }
   return 0;
 }
