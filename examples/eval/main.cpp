@@ -21,9 +21,11 @@
 #include "command_line.hpp"
 #include "commands.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -46,7 +48,8 @@ Arguments parse(int argc, char** argv) {
                "engram-eval");
   engram_tools::configureApp(app);
   Arguments arguments;
-  double max_difference = 0.0;
+  // NaN until given: only some commands have the option.
+  double max_difference = std::numeric_limits<double>::quiet_NaN();
   bool no_align = false;
   std::string gt_times, est_times, scans, unit = "frames";
   const auto files = [&](CLI::App* command, const std::string& first, const std::string& second) {
@@ -98,7 +101,7 @@ Arguments parse(int argc, char** argv) {
   if (chosen.empty()) usage("missing command (" + commands + ")");
   arguments.command = chosen.front()->get_name();
   arguments.align = !no_align;
-  if (chosen.front()->count("--max-difference") > 0) arguments.max_difference = max_difference;
+  if (!std::isnan(max_difference)) arguments.max_difference = max_difference;
   if (!gt_times.empty()) arguments.gt_times = gt_times;
   if (!est_times.empty()) arguments.est_times = est_times;
   if (!scans.empty()) arguments.scans = scans;
