@@ -57,9 +57,9 @@ int main(int argc, char** argv) {
   std::string size;
   double odometry_noise = 1.0;
   bool no_laser = false, no_depth = false;
-  app.add_option("--out", out, "the world folder (session_N/, loop-closure ground truth)")
-      ->type_name("DIR")
-      ->required();
+  // Required, checked after parsing: an unknown option is reported first, as it always was.
+  app.add_option("--out", out, "the world folder (session_N/, loop-closure ground truth; required)")
+      ->type_name("DIR");
   app.add_option("--sessions", options.sessions, "the plan's first N sessions (default 5)")
       ->type_name("N")
       ->check(CLI::Range(1, 1000));
