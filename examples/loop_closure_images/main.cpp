@@ -1,345 +1,60 @@
 // engram-lcd: appearance-based loop closure detection over a folder of images or a video,
 // optionally scored against a ground-truth matrix. Usage in README.md and --help.
 #include <engram/core/errors.hpp>
-#include <engram/core/options.hpp>
-#include <engram/eval/loop_closure_evaluation.hpp>
-#include <engram/io/image_sequence.hpp>
 #include <engram/io/loop_closure_ground_truth.hpp>
 #include <engram/options_io.hpp>
-#include <engram/rtabmap.hpp>
 
-#include <unistd.h>
+#include "command_line.hpp"
+#include "lcd_run.hpp"
+#include "realtime_allocator.hpp"
 
-#include "../common/realtime_allocator.hpp"
-
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
-#include <memory>
+#include <exception>
 #include <optional>
-#include <stdexcept>
 #include <string>
-#include <utility>
-#include <vector>
 
 namespace {
 
+using lcd_tool::Arguments;
+using engram_tools::UsageError;
+
 constexpr int kExitIoError = 1;
-constexpr int kExitUsageError = 2;
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-struct Arguments {
-  std::string path;
-  engram::io::ImageSourceOptions source;
-  bool quiet = false;
-  bool json = false;
-  bool print_options = false;
-  std::optional<std::string> ground_truth_path;
-  std::optional<std::string> csv_path;
-  int repeat = 1;
-  engram::RtabmapOptions options;
-};
-
-void printUsage() {
-  std::printf(
-      "usage: engram-lcd [options] PATH   (PATH: folder of images, natural order, or a video)\n"
-      "  --rate HZ           frame rate used for stamps (default 1)\n"
-      "  -q                  no per-frame lines\n"
-      "  --gt MATRIX         score against a ground-truth image (lcd/*_GT.bmp)\n"
-      "  --json              print one JSON object with the results at the end\n"
-      "  --csv FILE          write one line per frame (times, memory sizes, decisions)\n"
-      "  --repeat N          process the sequence N times, as a robot going round a loop\n"
-      "  --db FILE           keep the map in this SQLite database (created, or continued\n"
-      "                      as a new session); without it the LTM lives in RAM\n"
-      "  --time-limit-ms T   move nodes to LTM after a frame longer than T ms (0: off)\n"
-      "  --wm-budget N       keep at most N nodes in the working memory (0: no budget)\n"
-      "  --config FILE.ini   read options from an INI file (see --print-options)\n"
-      "  --NAME VALUE        set any option by its command-line name (after --config)\n"
-      "  --print-options     print every option with its value and exit\n");
-}
-
-double parseRate(const std::string& text) {
-  char* end = nullptr;
-  const double rate = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0') throw UsageError("--rate: '" + text + "' is not a number");
-  return rate;
-}
-
-int parseRepeat(const std::string& text) {
-  char* end = nullptr;
-  const long value = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || value < 1 || value > 1000000) {
-    throw UsageError("--repeat: '" + text + "' is not an integer in [1, 1000000]");
-  }
-  return static_cast<int>(value);
-}
 
 // Options are applied in order: defaults, --config, then each --NAME VALUE.
 Arguments parseArguments(int argc, char** argv) {
   Arguments arguments;
-  std::optional<std::string> config_path;
-  std::vector<std::pair<std::string, std::string>> settings;
-  for (int index = 1; index < argc; ++index) {
-    const std::string argument = argv[index];
-    const auto value = [&]() -> std::string {
-      if (index + 1 >= argc) throw UsageError("missing value after " + argument);
-      return argv[++index];
-    };
-    if (argument == "-h" || argument == "--help") {
-      printUsage();
-      std::exit(0);
-    } else if (argument == "-q") {
-      arguments.quiet = true;
-    } else if (argument == "--json") {
-      arguments.json = true;
-    } else if (argument == "--print-options") {
-      arguments.print_options = true;
-    } else if (argument == "--rate") {
-      arguments.source.rate_hz = parseRate(value());
-    } else if (argument == "--gt") {
-      arguments.ground_truth_path = value();
-    } else if (argument == "--config") {
-      config_path = value();
-    } else if (argument == "--csv") {
-      arguments.csv_path = value();
-    } else if (argument == "--repeat") {
-      arguments.repeat = parseRepeat(value());
-    } else if (argument == "--db") {  // Short names of the options this tool is about.
-      settings.emplace_back("--database-path", value());
-    } else if (argument == "--wm-budget") {
-      settings.emplace_back("--working-memory-budget", value());
-    } else if (argument.rfind("--", 0) == 0 && engram::findOption(argument)) {
-      settings.emplace_back(argument, value());
-    } else if (argument.size() > 1 && argument[0] == '-') {
-      throw UsageError("unknown option " + argument + " (see --help and --print-options)");
-    } else if (arguments.path.empty()) {
-      arguments.path = argument;
-    } else {
-      throw UsageError("more than one PATH: '" + arguments.path + "' and '" + argument + "'");
-    }
-  }
-  if (config_path) arguments.options = engram::readOptionsIni(*config_path);
-  for (const auto& [name, text] : settings) engram::setOption(arguments.options, name, text);
-  engram::requireValid(arguments.options);
+  CLI::App app("Appearance-based loop closure detection over a folder of images (natural order) "
+               "or a video, optionally scored against a ground-truth matrix.",
+               "engram-lcd");
+  engram_tools::configureApp(app);
+  std::string ground_truth_path, csv_path;
+  app.add_option("PATH", arguments.path, "folder of images, natural order, or a video");
+  app.add_option("--rate", arguments.source.rate_hz, "frame rate used for stamps (default 1)")
+      ->type_name("HZ");
+  app.add_flag("-q", arguments.quiet, "no per-frame lines (they go to stderr)");
+  app.add_option("--gt", ground_truth_path, "score against a ground-truth image (lcd/*_GT.bmp)")
+      ->type_name("MATRIX");
+  app.add_flag("--json", arguments.json, "print one JSON object with the results at the end");
+  app.add_option("--csv", csv_path, "write one line per frame (times, memory sizes, decisions)")
+      ->type_name("FILE");
+  app.add_option("--repeat", arguments.repeat,
+                 "process the sequence N times, as a robot going round a loop")
+      ->type_name("N")
+      ->check(CLI::Range(1, 1000000));
+  // Short names of the options this tool is about.
+  const engram_tools::MappingOptionFlags mapping(
+      app, {{"--db", "--database-path",
+             "keep the map in this SQLite database (created, or continued as a new session); "
+             "without it the LTM lives in RAM"},
+            {"--wm-budget", "--working-memory-budget",
+             "keep at most N nodes in the working memory (0: no budget)"}});
+  engram_tools::parseOrExit(app, argc, argv);
+  if (!ground_truth_path.empty()) arguments.ground_truth_path = ground_truth_path;
+  if (!csv_path.empty()) arguments.csv_path = csv_path;
+  arguments.print_options = mapping.printOptionsRequested();
+  arguments.options = mapping.resolve();
   if (arguments.path.empty() && !arguments.print_options) throw UsageError("missing PATH");
   return arguments;
-}
-
-// 0-based frame of a node: its SensorData id (1-based, from the image source) - 1.
-std::optional<std::size_t> frameOfNode(const engram::Rtabmap& rtabmap, engram::NodeId id) {
-  const engram::memory::Node* node =
-      id == engram::kInvalidNodeId ? nullptr : rtabmap.memory().node(id);
-  if (node == nullptr || node->frame_id <= 0) return std::nullopt;
-  return static_cast<std::size_t>(node->frame_id - 1);
-}
-
-struct RunSummary {
-  std::vector<engram::eval::FrameDetection> detections;  // 0-based frames for scoring.
-  std::vector<double> times_ms;                          // process() per frame
-  std::size_t loop_closures = 0;
-  std::size_t sessions = 0;
-  engram::ProcessResult last;
-};
-
-// Per-frame lines of --csv: what the memory curves and the time limit are judged on.
-class CsvWriter {
- public:
-  explicit CsvWriter(const std::optional<std::string>& path) {
-    if (!path) return;
-    file_ = std::fopen(path->c_str(), "w");
-    if (file_ == nullptr) throw engram::IoError(*path, "cannot open the CSV file for writing");
-    std::fprintf(file_,
-                 "frame,pass,node,map_id,words,wm_size,stm_size,ltm_size,dictionary_size,"
-                 "hypothesis_node,hypothesis_value,loop_closure_node,retrieved,transferred,");
-    // Every stage of process(), from the one list of stages.
-    for (const engram::Stage& stage : engram::kStages) std::fprintf(file_, "%s,", stage.name);
-    std::fprintf(file_, "total_ms\n");
-  }
-  ~CsvWriter() {
-    if (file_ != nullptr) std::fclose(file_);
-  }
-  CsvWriter(const CsvWriter&) = delete;
-  CsvWriter& operator=(const CsvWriter&) = delete;
-
-  void write(std::size_t frame, int pass, const engram::ProcessResult& result) {
-    if (file_ == nullptr) return;
-    const engram::StageTimes& t = result.times;
-    std::fprintf(file_, "%zu,%d,%lld,%d,%zu,%zu,%zu,%zu,%zu,%lld,%.6f,%lld,%zu,%zu,", frame, pass,
-                 static_cast<long long>(result.node_id), result.map_id, result.words,
-                 result.working_memory_size, result.short_term_memory_size,
-                 result.long_term_memory_size, result.dictionary_size,
-                 static_cast<long long>(result.hypothesis_id), result.hypothesis_value,
-                 static_cast<long long>(result.loop_closure_id), result.retrieved.size(),
-                 result.transferred.size());
-    for (const engram::Stage& stage : engram::kStages) std::fprintf(file_, "%.3f,", t.*stage.time);
-    std::fprintf(file_, "%.3f\n", t.total_ms);
-  }
-
- private:
-  std::FILE* file_ = nullptr;
-};
-
-// Without --db the map lives in a temporary database, removed at exit: an in-memory LTM would
-// keep every raw image in RAM, which a long --repeat run cannot afford.
-class TemporaryDatabase {
- public:
-  explicit TemporaryDatabase(engram::RtabmapOptions& options) {
-    if (!options.storage.database_path.empty()) return;
-    path_ = (std::filesystem::temp_directory_path() /
-             ("engram-lcd-" + std::to_string(static_cast<long long>(::getpid())) + ".db"))
-                .string();
-    removeFiles();
-    options.storage.database_path = path_;
-  }
-  ~TemporaryDatabase() { removeFiles(); }
-  TemporaryDatabase(const TemporaryDatabase&) = delete;
-  TemporaryDatabase& operator=(const TemporaryDatabase&) = delete;
-
- private:
-  void removeFiles() const {
-    if (path_.empty()) return;
-    std::error_code ignored;
-    for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path_ + suffix, ignored);
-  }
-  std::string path_;
-};
-
-// The sequence `repeat` times: frame ids run on across passes (pass p, image i -> p * n + i + 1).
-RunSummary run(const Arguments& arguments) {
-  engram::RtabmapOptions options = arguments.options;
-  const TemporaryDatabase temporary(options);
-  engram::Rtabmap rtabmap(options);
-  CsvWriter csv(arguments.csv_path);
-  RunSummary summary;
-  for (int pass = 0; pass < arguments.repeat; ++pass) {
-    const std::unique_ptr<engram::io::ImageSource> source =
-        engram::io::openImageSource(arguments.path, arguments.source);
-    const auto first_frame = static_cast<std::int64_t>(summary.detections.size());
-    while (std::optional<engram::SensorData> data = source->next()) {
-      const std::int64_t image = data->id;
-      data->id = first_frame + image;
-      data->stamp += static_cast<double>(first_frame) / arguments.source.rate_hz;
-      const engram::ProcessResult result = rtabmap.process(*data);
-      const std::optional<std::size_t> loop_frame = frameOfNode(rtabmap, result.loop_closure_id);
-      summary.detections.push_back({summary.detections.size(), loop_frame, result.hypothesis_value,
-                                    frameOfNode(rtabmap, result.hypothesis_id)});
-      summary.loop_closures += loop_frame ? 1 : 0;
-      summary.times_ms.push_back(result.times.total_ms);
-      summary.last = result;
-      csv.write(summary.detections.size(), pass + 1, result);
-      if (!arguments.quiet) {
-        const std::string loop_text = loop_frame ? std::to_string(*loop_frame + 1) : "-";
-        std::printf(
-            "frame %4zu  node %4lld  words %4zu  wm %4zu  ltm %4zu  hyp %4lld %.4f  loop %4s  %6.1f ms\n",
-            summary.detections.size(), static_cast<long long>(result.node_id), result.words,
-            result.working_memory_size, result.long_term_memory_size,
-            static_cast<long long>(result.hypothesis_id), result.hypothesis_value,
-            loop_text.c_str(), result.times.total_ms);
-      }
-    }
-  }
-  rtabmap.close();
-  summary.sessions = rtabmap.storage().sessions().size();
-  return summary;
-}
-
-// The ground truth of the sequence repeated `passes` times: frame i of a pass closes a loop with
-// frame i of every earlier pass (the same image) and with the ground-truth loops of i in this
-// pass and the earlier ones (only the past can be recognised).
-engram::io::LoopClosureGroundTruth repeatGroundTruth(const engram::io::LoopClosureGroundTruth& once,
-                                                     int passes) {
-  if (passes == 1) return once;
-  const int n = once.matrix().rows;
-  cv::Mat matrix = cv::Mat::zeros(n * passes, n * passes, CV_8UC1);
-  for (int a = 0; a < passes; ++a) {
-    for (int b = 0; b <= a; ++b) {
-      cv::Mat block = matrix(cv::Rect(b * n, a * n, n, n));
-      once.matrix().copyTo(block);
-      if (a != b) block.diag().setTo(255);
-    }
-  }
-  return engram::io::LoopClosureGroundTruth(matrix);
-}
-
-// Nearest-rank percentile of the frame times.
-double percentile(std::vector<double> values, double fraction) {
-  if (values.empty()) return 0.0;
-  const auto rank = static_cast<std::size_t>(std::ceil(fraction * static_cast<double>(values.size())));
-  const std::size_t index = std::min(values.size() - 1, rank == 0 ? 0 : rank - 1);
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(index), values.end());
-  return values[index];
-}
-
-struct TimeSummary {
-  double mean_ms = 0.0;
-  double p50_ms = 0.0;
-  double p95_ms = 0.0;
-  double max_ms = 0.0;
-};
-
-TimeSummary summarizeTimes(const std::vector<double>& times) {
-  TimeSummary summary;
-  if (times.empty()) return summary;
-  for (double time : times) summary.mean_ms += time;
-  summary.mean_ms /= static_cast<double>(times.size());
-  summary.p50_ms = percentile(times, 0.50);
-  summary.p95_ms = percentile(times, 0.95);
-  summary.max_ms = *std::max_element(times.begin(), times.end());
-  return summary;
-}
-
-void printJson(const RunSummary& summary, const TimeSummary& times,
-               const std::optional<engram::eval::PrecisionSweep>& sweep,
-               const std::optional<engram::eval::LoopClosureScore>& score) {
-  std::printf("{\"frames\": %zu, \"loop_closures\": %zu, \"words\": %zu, ",
-              summary.detections.size(), summary.loop_closures, summary.last.dictionary_size);
-  std::printf("\"map_id\": %d, \"sessions\": %zu, \"wm_size\": %zu, \"ltm_size\": %zu, ",
-              summary.last.map_id, summary.sessions, summary.last.working_memory_size,
-              summary.last.long_term_memory_size);
-  if (score) {  // Scoring keys only with --gt.
-    std::printf("\"loop_images\": %zu, \"tp\": %zu, \"fp\": %zu, \"precision\": %.6f, ",
-                score->loop_frames, score->true_positives, score->false_positives,
-                score->precision);
-    std::printf("\"recall\": %.6f, \"recall_at_100_precision\": %.6f, ", score->recall,
-                sweep->score.recall);
-    std::printf("\"threshold_at_100_precision\": %.17g, ", sweep->threshold);
-  }
-  std::printf("\"mean_ms\": %.3f, \"p50_ms\": %.3f, \"p95_ms\": %.3f, \"max_ms\": %.3f}\n",
-              times.mean_ms, times.p50_ms, times.p95_ms, times.max_ms);
-}
-
-void report(const Arguments& arguments,
-            const std::optional<engram::io::LoopClosureGroundTruth>& ground_truth,
-            const RunSummary& summary) {
-  const std::size_t frames = summary.detections.size();
-  const TimeSummary times = summarizeTimes(summary.times_ms);
-  std::optional<engram::eval::LoopClosureScore> score;
-  std::optional<engram::eval::PrecisionSweep> sweep;
-  if (ground_truth) {
-    const engram::io::LoopClosureGroundTruth repeated = repeatGroundTruth(*ground_truth, arguments.repeat);
-    score = engram::eval::scoreDetections(repeated, summary.detections);
-    sweep = engram::eval::bestRecallAtFullPrecision(repeated, summary.detections);
-  }
-  if (arguments.json) return printJson(summary, times, sweep, score);
-  std::printf("%zu frames, %zu loop closures, %zu words, WM %zu, LTM %zu, map %d of %zu sessions\n",
-              frames, summary.loop_closures, summary.last.dictionary_size,
-              summary.last.working_memory_size, summary.last.long_term_memory_size,
-              summary.last.map_id, summary.sessions);
-  std::printf("time per frame: %.1f ms mean, %.1f ms p50, %.1f ms p95, %.1f ms max\n", times.mean_ms,
-              times.p50_ms, times.p95_ms, times.max_ms);
-  if (!score) return;
-  std::printf(
-      "threshold %.4g: TP %zu, FP %zu of %zu loop images: precision %.2f %%, recall %.2f %%\n",
-      arguments.options.loop.loop_threshold, score->true_positives, score->false_positives,
-      score->loop_frames, 100.0 * score->precision, 100.0 * score->recall);
-  std::printf(
-      "best recall at 100 %% precision (hypotheses re-decided): %.2f %% at threshold %.6g\n",
-      100.0 * sweep->score.recall, sweep->threshold);
 }
 
 int fail(const char* prefix, const std::exception& error, int exit_code) {
@@ -361,14 +76,14 @@ int main(int argc, char** argv) {
     if (arguments.ground_truth_path) {
       ground_truth = engram::io::readLoopClosureGroundTruth(*arguments.ground_truth_path);
     }
-    report(arguments, ground_truth, run(arguments));
+    lcd_tool::report(arguments, ground_truth, lcd_tool::run(arguments));
     return 0;
   } catch (const UsageError& error) {
-    return fail("", error, kExitUsageError);
+    return fail("", error, engram_tools::kExitUsageError);
   } catch (const engram::InvalidOptionsError& error) {
-    return fail("invalid options: ", error, kExitUsageError);
+    return fail("invalid options: ", error, engram_tools::kExitUsageError);
   } catch (const engram::ParseError& error) {
-    return fail("", error, kExitUsageError);  // A malformed --config file.
+    return fail("", error, engram_tools::kExitUsageError);  // A malformed --config file.
   } catch (const engram::Error& error) {
     return fail("", error, kExitIoError);  // Files and data: IoError, DataError.
   } catch (const std::exception& error) {
