@@ -33,11 +33,15 @@ add_test(NAME find_package_build_tree_consumer
     --test-command engram_consumer)
 set_tests_properties(find_package_build_tree_consumer PROPERTIES LABELS package)
 
+# This one compiles the whole library again, as a subproject: in Debug (-O0 compiles two to
+# three times faster than -O3), since what it checks is that the project configures, builds
+# and links as a subdirectory, not its speed. The later -DCMAKE_BUILD_TYPE wins.
 add_test(NAME add_subdirectory_consumer
   COMMAND ${CMAKE_CTEST_COMMAND}
     --build-and-test "${CMAKE_CURRENT_SOURCE_DIR}/add_subdirectory" "${ENGRAM_PACKAGE_TEST_DIR}/add_subdirectory"
     --build-generator ${CMAKE_GENERATOR}
-    --build-options ${ENGRAM_FORWARDED_OPTIONS} -DENGRAM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    --build-options ${ENGRAM_FORWARDED_OPTIONS} -DCMAKE_BUILD_TYPE=Debug
+      -DENGRAM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
     --test-command engram_consumer)
 set_tests_properties(add_subdirectory_consumer PROPERTIES LABELS package)
 

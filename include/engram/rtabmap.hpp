@@ -184,7 +184,8 @@ class ENGRAM_EXPORT Rtabmap {
   /// joined to the newest node, among the nodes in WM (no retrieval from LTM in this mode).
   /// Laser-only frames have no words: they are placed by the odometry's correction only.
   /// Off (the default) returns to mapping with the posterior the map had, as a new session
-  /// (the odometry since the last mapped frame is not known). Throws LogicError after close().
+  /// (the odometry since the last mapped frame is not known). Throws LogicError after close();
+  /// when switching on fails (the global optimisation throws), the mode stays off.
   void setLocalization(bool enabled);
   bool localization() const;
   /// Starts a new mapping session now (as an odometry reset does): new map id, STM flushed

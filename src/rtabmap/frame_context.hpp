@@ -29,6 +29,7 @@ struct Verification {
 
 struct FrameContext {
   explicit FrameContext(const SensorData& frame) : data(frame) {}
+  FrameContext(SensorData&&) = delete;  // the context refers to the frame: not a temporary
 
   const SensorData& data;
   StageTimes times;

@@ -61,11 +61,16 @@ void Localizer::localize(FrameContext& context, memory::Memory& memory,
           frameGeometry(context.features.keypoints, context.features.points, data), query.words,
           storedGeometry(memory, storage, place), memory.node(place)->words);
       if (registration.accepted()) {
+        // The place is recognised: the frame's link to it is verified, and accepted as the
+        // robot's location (nothing is added to the map: the frame has no node).
         Link link;
+        link.to = place;
+        link.kind = LinkKind::kGlobalLoopClosure;
         link.transform = registration.result.transform;
+        link.information = registration.result.information;
         context.verification.link = link;
         context.verification.registration = registration.result;
-        context.candidate_decision.accepted = true;  // the robot is at the recognised place
+        context.candidate_decision.accepted = true;
         context.pose = map_poses_.at(place) * registration.result.transform.inverse();
         if (data.odometry) correction_ = *context.pose * data.odometry->T_odom_robot.inverse();
       } else {

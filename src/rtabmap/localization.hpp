@@ -38,6 +38,8 @@ class Localizer {
   /// global optimisation) and the mapping's recognition state, which stop() gives back.
   void start(std::map<NodeId, Transform> map_poses, RecognitionState mapping);
   RecognitionState stop();
+  /// The mapping's recognition state, while active.
+  const RecognitionState& mappingState() const { return mapping_; }
   /// The odometry starts again: its correction is unknown until the next recognised place.
   void forgetCorrection() { correction_.reset(); }
 

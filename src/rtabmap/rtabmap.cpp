@@ -1,7 +1,10 @@
 #include "engram/rtabmap.hpp"
 
-#include <set>
+#include <map>
+#include <optional>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "engram/core/check.hpp"
 #include "engram/core/errors.hpp"
@@ -188,8 +191,9 @@ void Rtabmap::close() {
   Impl& system = *impl_;
   if (system.closed) return;
   system.closed = true;
-  // The map resumes as it was mapped, not as it was localized in.
-  if (system.localizer.active()) system.recognition.restore(system.localizer.stop());
+  // The map resumes as it was mapped, not as it was localized in (the mode itself stays on:
+  // localization() still says so after close()).
+  if (system.localizer.active()) system.recognition.restore(system.localizer.mappingState());
   const RecognitionState recognition = system.recognition.state();
   storage::ResumeState state;
   state.posterior = recognition.posterior;

@@ -52,10 +52,6 @@ struct Rtabmap::Impl {
   // The last frame's write, stored with the next frame's statistics (StageTimes::storage_ms).
   double previous_storage_ms = 0.0;
   bool closed = false;
-
- private:
-  // The frame's pose and odometry correction after `decision` placed its node.
-  void applyCorrection(FrameContext& frame, const LoopClosureDecision& decision) const;
 };
 
 }  // namespace engram

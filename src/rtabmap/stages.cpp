@@ -1,9 +1,12 @@
 // The stages of Rtabmap::process, in order (docs/architecture.md, "Per-frame data flow"). Each
 // reads the outputs of earlier stages from the frame's context, asks the components, and
 // writes its own output and time.
+#include <optional>
+#include <set>
 #include <string>
 #include <utility>
 
+#include "local_map/proximity.hpp"
 #include "node_geometry.hpp"
 #include "rtabmap_impl.hpp"
 #include "stopwatch.hpp"
@@ -32,6 +35,16 @@ CandidateOutcome outcomeOf(const FrameContext& frame) {
     outcome.reason = frame.candidate_decision.reason;
   }
   return outcome;
+}
+
+// The frame's pose and odometry correction after `decision` placed its node.
+void applyCorrection(FrameContext& frame, const LoopClosureAcceptor& acceptor,
+                     const LoopClosureDecision& decision) {
+  if (const std::optional<OdometryCorrection> correction =
+          acceptor.correction(decision, frame.update.node_id, frame.data)) {
+    frame.map_to_odometry = correction->map_to_odometry;
+    frame.pose = correction->pose;
+  }
 }
 
 }  // namespace
@@ -147,7 +160,7 @@ void Rtabmap::Impl::optimizeLocalMap(FrameContext& frame) {
   const LoopClosureDecision& decision = frame.candidate_decision;
   frame.retracted_loop_closures = decision.retracted;
   frame.loop_closures = decision.added;
-  applyCorrection(frame, decision);
+  applyCorrection(frame, loop_closures, decision);
   frame.times.optimization_ms = stopwatch.elapsedMs();
 }
 
@@ -176,19 +189,10 @@ void Rtabmap::Impl::detectProximityLoopClosures(FrameContext& frame) {
       frame.loop_closures.insert(frame.loop_closures.end(), decision.added.begin(),
                                  decision.added.end());
       frame.proximity_loop_closures.push_back(candidate);
-      applyCorrection(frame, decision);
+      applyCorrection(frame, loop_closures, decision);
     }
   }
   frame.times.proximity_ms = stopwatch.elapsedMs();
-}
-
-void Rtabmap::Impl::applyCorrection(FrameContext& frame,
-                                    const LoopClosureDecision& decision) const {
-  if (const std::optional<OdometryCorrection> correction =
-          loop_closures.correction(decision, frame.update.node_id, frame.data)) {
-    frame.map_to_odometry = correction->map_to_odometry;
-    frame.pose = correction->pose;
-  }
 }
 
 // Notes section 2: the places around the highest hypothesis come back from LTM, so that the

@@ -5,16 +5,14 @@
 #include <limits>
 
 #include "engram/io/tum_rgbd.hpp"
+#include "engram/sim/random.hpp"
 
 namespace engram::sim {
 namespace {
 
-// splitmix64: a fast, well-mixed hash of the texture coordinates (deterministic everywhere).
+// A fast, well-mixed hash of the texture coordinates (deterministic everywhere).
 std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
+  return splitMix64(x);
 }
 
 std::uint64_t hash(std::uint64_t seed, std::int64_t a, std::int64_t b, std::int64_t c = 0) {

@@ -3,20 +3,15 @@
 #include <cmath>
 
 namespace engram::sim {
-namespace {
-
-// splitmix64's finaliser: decorrelates seeds that differ in a few bits.
-std::uint64_t mix(std::uint64_t x) {
+std::uint64_t splitMix64(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
   x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
   return x ^ (x >> 31);
 }
 
-}  // namespace
-
 Random::Random(std::uint64_t seed, std::uint64_t stream, std::uint64_t substream)
-    : engine_(mix(mix(mix(seed) ^ stream) ^ substream)) {}
+    : engine_(splitMix64(splitMix64(splitMix64(seed) ^ stream) ^ substream)) {}
 
 double Random::uniform() {
   return static_cast<double>(engine_() >> 11) * (1.0 / 9007199254740992.0);

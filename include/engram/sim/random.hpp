@@ -8,6 +8,10 @@
 
 namespace engram::sim {
 
+/// splitmix64's finaliser (Steele et al. 2014): a fast, well-mixed, portable hash of a 64-bit
+/// value; decorrelates seeds that differ in a few bits and hashes texture coordinates.
+ENGRAM_SIM_EXPORT std::uint64_t splitMix64(std::uint64_t x);
+
 /// Gaussian and uniform variates drawn from std::mt19937_64, whose output the C++ standard fixes
 /// bit for bit, by formulas of our own (Marsaglia's polar method; the standard's distributions
 /// are implementation-defined). Results are identical across standard libraries up to the last

@@ -98,7 +98,8 @@ struct FrameStatistics : StageTimes {
   NodeId hypothesis_id = kInvalidNodeId;
   double hypothesis_value = 0.0;
   NodeId loop_closure_id = kInvalidNodeId;
-  /// The candidate whose geometric verification failed (schema version 3; 0 in older rows).
+  /// The loop-closure candidate not added: its geometric verification failed, the local map
+  /// rejected it, or it waits for a consensus (schema version 3; 0 in older rows).
   NodeId rejected_loop_closure_id = kInvalidNodeId;
   bool rehearsal_merged = false;
   std::int64_t wm_size = 0;
