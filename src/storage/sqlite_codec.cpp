@@ -186,32 +186,41 @@ std::vector<cv::KeyPoint> decodeKeypoints(std::string_view bytes) {
   return keypoints;
 }
 
-Bytes encodePoints3(const std::vector<Eigen::Vector3f>& points) {
+namespace {
+
+// Points of N floats each, packed.
+template <int N>
+Bytes encodePoints(const std::vector<Eigen::Matrix<float, N, 1>>& points) {
   Bytes out;
-  out.reserve(points.size() * 3 * sizeof(float));
-  for (const Eigen::Vector3f& point : points) append(out, point.data(), 3);
+  out.reserve(points.size() * N * sizeof(float));
+  for (const Eigen::Matrix<float, N, 1>& point : points) append(out, point.data(), N);
   return out;
+}
+
+template <int N>
+std::vector<Eigen::Matrix<float, N, 1>> decodePoints(std::string_view bytes, const char* what) {
+  std::vector<Eigen::Matrix<float, N, 1>> points(elementCount(bytes, N * sizeof(float), what));
+  Reader reader(bytes, what);
+  for (Eigen::Matrix<float, N, 1>& point : points) reader.read(point.data(), N);
+  return points;
+}
+
+}  // namespace
+
+Bytes encodePoints3(const std::vector<Eigen::Vector3f>& points) {
+  return encodePoints<3>(points);
 }
 
 std::vector<Eigen::Vector3f> decodePoints3(std::string_view bytes) {
-  std::vector<Eigen::Vector3f> points(elementCount(bytes, 3 * sizeof(float), "points"));
-  Reader reader(bytes, "points");
-  for (Eigen::Vector3f& point : points) reader.read(point.data(), 3);
-  return points;
+  return decodePoints<3>(bytes, "points");
 }
 
 Bytes encodePoints2(const std::vector<Eigen::Vector2f>& points) {
-  Bytes out;
-  out.reserve(points.size() * 2 * sizeof(float));
-  for (const Eigen::Vector2f& point : points) append(out, point.data(), 2);
-  return out;
+  return encodePoints<2>(points);
 }
 
 std::vector<Eigen::Vector2f> decodePoints2(std::string_view bytes) {
-  std::vector<Eigen::Vector2f> points(elementCount(bytes, 2 * sizeof(float), "scan points"));
-  Reader reader(bytes, "scan points");
-  for (Eigen::Vector2f& point : points) reader.read(point.data(), 2);
-  return points;
+  return decodePoints<2>(bytes, "scan points");
 }
 
 Bytes encodeFloats(const std::vector<float>& values) {
