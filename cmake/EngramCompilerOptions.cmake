@@ -6,11 +6,8 @@ target_compile_options(engram_project_options INTERFACE
   $<$<AND:$<BOOL:${ENGRAM_WERROR}>,$<CXX_COMPILER_ID:GNU,Clang,AppleClang>>:-Werror>)
 
 if(ENGRAM_SANITIZE)
-  # -O1 after the build type's flags (it wins over Debug's -O0), as AddressSanitizer's own
-  # documentation advises: Eigen and OpenCV code at -O0 runs tens of times slower, which made
-  # the sanitizer pass the longest part of CI. Assertions stay on (no NDEBUG).
   target_compile_options(engram_project_options INTERFACE
-    -O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(engram_project_options INTERFACE -fsanitize=address,undefined)
 endif()
 
