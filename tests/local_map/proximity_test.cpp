@@ -1,4 +1,4 @@
-// The candidates of proximity loop closures (src/rtabmap/proximity.hpp): the nearest node of
+// The candidates of proximity loop closures (src/local_map/proximity.hpp): the nearest node of
 // each other pass through the neighbourhood, never the current pass.
 #include "local_map/proximity.hpp"
 
