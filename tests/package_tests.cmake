@@ -33,24 +33,24 @@ add_test(NAME find_package_build_tree_consumer
     --test-command engram_consumer)
 set_tests_properties(find_package_build_tree_consumer PROPERTIES LABELS package)
 
-# This one compiles the whole library again, as a subproject: in Debug (-O0 compiles two to
-# three times faster than -O3), since what it checks is that the project configures, builds
-# and links as a subdirectory, not its speed. The later -DCMAKE_BUILD_TYPE wins.
+# engram as a subproject: configured, not compiled (compiling the library a second time took
+# CI about ten minutes of its two cores); tests/add_subdirectory/CMakeLists.txt checks the
+# targets, their aliases and every source and include path at configure time.
 add_test(NAME add_subdirectory_consumer
-  COMMAND ${CMAKE_CTEST_COMMAND}
-    --build-and-test "${CMAKE_CURRENT_SOURCE_DIR}/add_subdirectory" "${ENGRAM_PACKAGE_TEST_DIR}/add_subdirectory"
-    --build-generator ${CMAKE_GENERATOR}
-    --build-options ${ENGRAM_FORWARDED_OPTIONS} -DCMAKE_BUILD_TYPE=Debug
-      -DENGRAM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
-    --test-command engram_consumer)
+  COMMAND ${CMAKE_COMMAND} -S "${CMAKE_CURRENT_SOURCE_DIR}/add_subdirectory"
+    -B "${ENGRAM_PACKAGE_TEST_DIR}/add_subdirectory" -G ${CMAKE_GENERATOR}
+    ${ENGRAM_FORWARDED_OPTIONS} -DENGRAM_SOURCE_DIR=${PROJECT_SOURCE_DIR})
 set_tests_properties(add_subdirectory_consumer PROPERTIES LABELS package)
 
-# The examples folder is a standalone project too: build it against the installed package.
+# The examples folder is a standalone project too: configured against the installed package,
+# and one tool (with the tools' common layer) built and run; the main build has compiled every
+# tool already, against the build tree.
 add_test(NAME examples_against_installed_package
   COMMAND ${CMAKE_CTEST_COMMAND}
     --build-and-test "${PROJECT_SOURCE_DIR}/examples" "${ENGRAM_PACKAGE_TEST_DIR}/examples"
     --build-generator ${CMAKE_GENERATOR}
     --build-options ${ENGRAM_FORWARDED_OPTIONS} -DCMAKE_PREFIX_PATH=${ENGRAM_PACKAGE_PREFIX}
+    --build-target engram-inspect
     --test-command engram-inspect "${PROJECT_SOURCE_DIR}/cmake")
 set_tests_properties(examples_against_installed_package PROPERTIES
   FIXTURES_REQUIRED engram_installed LABELS package)
