@@ -11,14 +11,21 @@ target_compile_definitions(engram_testing PRIVATE
   ENGRAM_DEFAULT_DATA_DIR="${ENGRAM_DEFAULT_DATA_DIR}")
 target_link_libraries(engram_testing PUBLIC GTest::gtest PRIVATE engram_project_options)
 
-# engram_add_test(<module> <unit> [LABEL <label>]) builds tests/<module>/<unit>_test.cpp into
-# engram_<unit>_test. LABEL defaults to unit (run in the Release and the sanitizer passes);
-# end_to_end runs once, in the Release pass: long real-data tests that would take minutes
-# under the sanitizers.
+# engram_add_test(<module> <unit> [LABEL <label>] [END_TO_END <gtest filter>]
+#                 [LIBRARIES <library>...])
+# builds tests/<module>/<unit>_test.cpp into engram_<unit>_test, linked with engram, the test
+# fixtures and the LIBRARIES. LABEL defaults to unit: run in the Release and the sanitizer
+# passes. end_to_end runs once, in the Release pass: long real-data tests that would take
+# minutes under the sanitizers. END_TO_END labels only the tests its gtest filter selects
+# ("Suite.*:Other.Test") end_to_end, the others of the file staying unit.
 function(engram_add_test module unit)
-  cmake_parse_arguments(PARSE_ARGV 2 test "" "LABEL" "")
+  cmake_parse_arguments(PARSE_ARGV 2 test "" "LABEL;END_TO_END" "LIBRARIES")
   if(NOT test_LABEL)
     set(test_LABEL unit)
+  endif()
+  # The sanitizer pass runs the unit label only: compiling the rest there is CI time for nothing.
+  if(ENGRAM_SANITIZE AND NOT test_LABEL STREQUAL "unit")
+    return()
   endif()
   set(target engram_${unit}_test)
   add_executable(${target} ${module}/${unit}_test.cpp)
@@ -27,12 +34,19 @@ function(engram_add_test module unit)
   target_include_directories(${target} PRIVATE "${PROJECT_SOURCE_DIR}/src/${module}"
                                                "${PROJECT_SOURCE_DIR}/src")
   target_link_libraries(${target} PRIVATE engram::engram engram_testing GTest::gtest_main
-                                          engram_project_options)
+                                          engram_project_options ${test_LIBRARIES})
   # Test names start with the module ("storage.StorageBackendTest/...") so that
   # `ctest -R '^storage\.'` runs one module; a second label cannot be passed through
   # gtest_discover_tests' PROPERTIES (its list is flattened), hence the prefix.
-  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${module}."
-                       PROPERTIES LABELS ${test_LABEL})
+  set(discovery DISCOVERY_TIMEOUT 60 TEST_PREFIX "${module}.")
+  if(test_END_TO_END AND NOT CMAKE_VERSION VERSION_LESS 3.22)  # TEST_FILTER came in 3.22
+    gtest_discover_tests(${target} ${discovery} TEST_FILTER "-${test_END_TO_END}"
+                         PROPERTIES LABELS ${test_LABEL})
+    gtest_discover_tests(${target} ${discovery} TEST_FILTER "${test_END_TO_END}"
+                         PROPERTIES LABELS end_to_end)
+  else()
+    gtest_discover_tests(${target} ${discovery} PROPERTIES LABELS ${test_LABEL})
+  endif()
 endfunction()
 
 engram_add_test(core check)
@@ -41,15 +55,18 @@ engram_add_test(core log)
 engram_add_test(core pose_graph)
 engram_add_test(core sensor_data)
 engram_add_test(core transform)
-engram_add_test(io carmen)
+# The real logs, and their mutated copies, take minutes under the sanitizers.
+engram_add_test(io carmen LIBRARIES ZLIB::ZLIB  # writes gzip fixtures
+                END_TO_END "CarmenRealData.*:CarmenMutation.MutatedRealFilesSucceedOrThrowEngramError")
 engram_add_test(io image_sequence)
-engram_add_test(io line_reader)
+engram_add_test(io line_reader LIBRARIES ZLIB::ZLIB BZip2::BZip2)  # writes compressed fixtures
 engram_add_test(io loop_closure_ground_truth)
 engram_add_test(io occupancy_grid_io)
 engram_add_test(io point_cloud_io)
-engram_add_test(io pose_graph_io)
+engram_add_test(io pose_graph_io END_TO_END
+  "PoseGraphIo.EveryBenchmarkFileLoadsWithTheDocumentedCountsAndChi2:PoseGraphIo.G2oRoundTripKeepsIdsTranslationsAndInformationExactly")
 engram_add_test(io text_fields)
-engram_add_test(io trajectory_io)
+engram_add_test(io trajectory_io END_TO_END "TrajectoryMutation.KittiReaderSurvivesMutatedCopies")
 engram_add_test(io tum_rgbd)
 engram_add_test(io mutation)
 engram_add_test(features feature_extractor)
@@ -64,18 +81,23 @@ engram_add_test(storage batch_rules)
 engram_add_test(memory memory)
 engram_add_test(memory long_term_memory)
 engram_add_test(registration visual_registration)
-engram_add_test(registration visual_registration_real)
+engram_add_test(registration visual_registration_real LABEL end_to_end)
 engram_add_test(registration node_registration)
 engram_add_test(graph block_normal_equations)
 engram_add_test(graph components)
-engram_add_test(graph gauss_newton)
-engram_add_test(graph optimizer)
+# The benchmark graphs (tens of thousands of edges) take minutes each under the sanitizers.
+engram_add_test(graph gauss_newton END_TO_END
+  "OptimizeGaussNewton.Chi2NeverIncreasesAcrossIterations:OptimizeGaussNewton.RealBenchmarksReachTheReferenceOptimum")
+engram_add_test(graph optimizer END_TO_END
+  "PoseGraphOptimizer.ToroThenLevenbergMarquardtReachesTheBestKnownOptimumOnRealGraphs")
 engram_add_test(graph toro)
 engram_add_test(registration icp)
 engram_add_test(registration correlative_scan_matcher)
 engram_add_test(registration correlative_scan_matcher_real LABEL end_to_end)
-engram_add_test(registration scan_odometry)
-engram_add_test(registration icp_laser_real)
+# A 77 s simulated run under the sanitizers (1 s in Release).
+engram_add_test(registration scan_odometry END_TO_END
+  "ScanOdometry.TracksAPathFarBetterThanBiasedWheelOdometry")
+engram_add_test(registration icp_laser_real LABEL end_to_end)
 engram_add_test(loop likelihood)
 engram_add_test(loop bayes_filter)
 engram_add_test(eval loop_closure_evaluation)
@@ -91,23 +113,23 @@ engram_add_test(rtabmap rtabmap)
 engram_add_test(rtabmap global_map)
 engram_add_test(local_map local_map)
 engram_add_test(local_map proximity)
-engram_add_test(rtabmap loop_closure_samples)
-engram_add_test(rtabmap persistence)
+engram_add_test(rtabmap loop_closure_samples END_TO_END
+  "LoopClosureSamples.DefaultOptionsCloseTheLoopsWithFullPrecision:LoopClosureSamples.SameInputSameOptionsSameOutput")
 engram_add_test(rtabmap loop_closure_verification)
-
-# The process the persistence test kills in the middle of a frame.
-add_executable(engram_crash_writer rtabmap/crash_writer.cpp)
-target_link_libraries(engram_crash_writer PRIVATE engram::engram engram_project_options)
-add_dependencies(engram_persistence_test engram_crash_writer)
-target_compile_definitions(engram_persistence_test PRIVATE
-  ENGRAM_CRASH_WRITER="$<TARGET_FILE:engram_crash_writer>")
+# The samples mapped twice, reopened and killed: real data, minutes under the sanitizers.
+engram_add_test(rtabmap persistence LABEL end_to_end)
+if(TARGET engram_persistence_test)
+  # The process the persistence test kills in the middle of a frame.
+  add_executable(engram_crash_writer rtabmap/crash_writer.cpp)
+  target_link_libraries(engram_crash_writer PRIVATE engram::engram engram_project_options)
+  add_dependencies(engram_persistence_test engram_crash_writer)
+  target_compile_definitions(engram_persistence_test PRIVATE
+    ENGRAM_CRASH_WRITER="$<TARGET_FILE:engram_crash_writer>")
+endif()
 
 # The package as a consumer sees it.
 include(package_tests.cmake)
 
-# Tests that write compressed fixtures themselves.
-target_link_libraries(engram_line_reader_test PRIVATE ZLIB::ZLIB BZip2::BZip2)
-target_link_libraries(engram_carmen_test PRIVATE ZLIB::ZLIB)
 
 # End to end: the demo's job, engram-inspect over the whole shared data folder, and the
 # mapping of simulated sessions.
@@ -164,29 +186,19 @@ if(ENGRAM_BUILD_EXAMPLES)
 endif()
 
 # engram::sim (a separate library).
-engram_add_test(sim floor_plan)
-target_link_libraries(engram_floor_plan_test PRIVATE engram::sim)
-engram_add_test(sim ray_caster)
-target_link_libraries(engram_ray_caster_test PRIVATE engram::sim)
-engram_add_test(sim camera_renderer)
-target_link_libraries(engram_camera_renderer_test PRIVATE engram::sim)
-engram_add_test(sim trajectory)
-target_link_libraries(engram_trajectory_test PRIVATE engram::sim)
-engram_add_test(sim world)
-target_link_libraries(engram_world_test PRIVATE engram::sim)
+engram_add_test(sim floor_plan LIBRARIES engram::sim)
+engram_add_test(sim ray_caster LIBRARIES engram::sim)
+engram_add_test(sim camera_renderer LIBRARIES engram::sim)
+engram_add_test(sim trajectory LIBRARIES engram::sim)
+engram_add_test(sim world LIBRARIES engram::sim)
 
 # report: figures from a database (the report test makes one with the simulator).
 engram_add_test(report plot)
-engram_add_test(report report)
-target_link_libraries(engram_report_test PRIVATE engram::sim)
-engram_add_test(rtabmap slam)
-target_link_libraries(engram_slam_test PRIVATE engram::sim)
+engram_add_test(report report LIBRARIES engram::sim)
+engram_add_test(rtabmap slam LIBRARIES engram::sim)
 # The first two simulated sessions in full: end to end, too long for the sanitizer pass.
-add_executable(engram_simulated_sessions_test rtabmap/simulated_sessions_test.cpp)
-target_link_libraries(engram_simulated_sessions_test PRIVATE engram::engram engram::sim engram_testing
-                                                             GTest::gtest_main engram_project_options)
-gtest_discover_tests(engram_simulated_sessions_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "rtabmap."
-                     PROPERTIES LABELS end_to_end)
+engram_add_test(rtabmap simulated_sessions LABEL end_to_end LIBRARIES engram::sim)
 # Laser-only mapping through the facade, on a simulated corridor loop.
-engram_add_test(rtabmap laser_only)
-target_link_libraries(engram_laser_only_test PRIVATE engram::sim)
+# The corridor loop with proximity detection: about 3 minutes under the sanitizers.
+engram_add_test(rtabmap laser_only LIBRARIES engram::sim END_TO_END
+  "LaserOnly.ProximityLoopClosuresCloseTheLoopsOfTheWheelOdometry")
