@@ -13,8 +13,9 @@ packages=(
   zlib1g-dev libbz2-dev
   libcli11-dev nlohmann-json3-dev  # the example tools' flags and JSON output
 )
-# Optional, for the benchmarks only.
-optional_packages=(libbenchmark-dev)
+# Optional: the benchmarks' library, and clang with its sanitizer runtime for the faster
+# sanitizer pass of test.sh (it falls back on the default compiler without them).
+optional_packages=(libbenchmark-dev clang libclang-rt-dev)
 
 is_installed() {
   dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"
