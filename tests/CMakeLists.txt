@@ -10,6 +10,8 @@ target_include_directories(engram_testing PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/te
 target_compile_definitions(engram_testing PRIVATE
   ENGRAM_DEFAULT_DATA_DIR="${ENGRAM_DEFAULT_DATA_DIR}")
 target_link_libraries(engram_testing PUBLIC GTest::gtest PRIVATE engram_project_options)
+# Its headers use std::filesystem; g++ 12 defaults to C++17, clang 14 to C++14.
+target_compile_features(engram_testing PUBLIC cxx_std_17)
 
 # engram_add_test(<module> <unit> [LABEL <label>] [END_TO_END <gtest filter>]
 #                 [LIBRARIES <library>...])
