@@ -22,8 +22,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 // Walls of the square room run through the centres of cell columns/rows 40 and -41 of the
-// default 5 cm grid
-// (x = +-2.025 m), so that no beam end lies on a cell border.
+// default 5 cm grid (x = +-2.025 m), so that no beam end lies on a cell border.
 constexpr double kWall = 2.025;
 constexpr std::int64_t kWallHigh = 40;
 constexpr std::int64_t kWallLow = -41;
