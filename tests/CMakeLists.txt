@@ -92,7 +92,8 @@ engram_add_test(graph gauss_newton END_TO_END
   "OptimizeGaussNewton.Chi2NeverIncreasesAcrossIterations:OptimizeGaussNewton.RealBenchmarksReachTheReferenceOptimum")
 engram_add_test(graph optimizer END_TO_END
   "PoseGraphOptimizer.ToroThenLevenbergMarquardtReachesTheBestKnownOptimumOnRealGraphs")
-engram_add_test(graph toro)
+# MIT and Intel from their files' guesses: over 7 minutes under the sanitizers (1.4 s in Release).
+engram_add_test(graph toro END_TO_END "OptimizeToro.ReachesTheBasinWhereLevenbergMarquardtAloneStops")
 engram_add_test(registration icp)
 engram_add_test(registration correlative_scan_matcher)
 engram_add_test(registration correlative_scan_matcher_real LABEL end_to_end)
@@ -191,7 +192,9 @@ endif()
 engram_add_test(sim floor_plan LIBRARIES engram::sim)
 engram_add_test(sim ray_caster LIBRARIES engram::sim)
 engram_add_test(sim camera_renderer LIBRARIES engram::sim)
-engram_add_test(sim trajectory LIBRARIES engram::sim)
+# 800 noisy 100 m runs: minutes under the sanitizers.
+engram_add_test(sim trajectory LIBRARIES engram::sim
+                END_TO_END "IntegrateOdometry.DriftAfterADistanceDoesNotDependOnTheFrameRate")
 engram_add_test(sim world LIBRARIES engram::sim)
 
 # report: figures from a database (the report test makes one with the simulator).
