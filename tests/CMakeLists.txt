@@ -19,7 +19,7 @@ target_compile_features(engram_testing PUBLIC cxx_std_17)
 # fixtures and the LIBRARIES. LABEL defaults to unit: run in the Release and the sanitizer
 # passes. end_to_end runs once, in the Release pass: long real-data tests that would take
 # minutes under the sanitizers. END_TO_END labels only the tests its gtest filter selects
-# ("Suite.*:Other.Test") end_to_end, the others of the file staying unit.
+# ("Suite.*:Other.Test", positive patterns only) end_to_end, the others of the file staying unit.
 function(engram_add_test module unit)
   cmake_parse_arguments(PARSE_ARGV 2 test "" "LABEL;END_TO_END" "LIBRARIES")
   if(NOT test_LABEL)
@@ -200,10 +200,14 @@ engram_add_test(sim world LIBRARIES engram::sim)
 # report: figures from a database (the report test makes one with the simulator).
 engram_add_test(report plot)
 engram_add_test(report report LIBRARIES engram::sim)
-engram_add_test(rtabmap slam LIBRARIES engram::sim)
+# Each test maps a simulated world through process(): 150 to 210 s under ASan+UBSan at -O0
+# (2.5 s in Release). Two stay in the sanitizer pass, the refusal of bad frames (validation and
+# storage) and the undone join (the loop-closure path); the others run once.
+engram_add_test(rtabmap slam LIBRARIES engram::sim END_TO_END
+  "SimulatedSlam.AnOdometryResetStartsTheNextMap:SimulatedSlam.AReopenedDatabaseContinuesWithTheNextMapId:SimulatedSlam.AWrongLoopClosureInjectedThroughTheApiIsRejected:SimulatedSlam.LocalizationModeRecognisesPlacesAndAddsNothing:SimulatedSlam.AnInvalidInjectedLoopClosureIsADataErrorNamingIt")
 # The first two simulated sessions in full: end to end, too long for the sanitizer pass.
 engram_add_test(rtabmap simulated_sessions LABEL end_to_end LIBRARIES engram::sim)
 # Laser-only mapping through the facade, on a simulated corridor loop.
 # The corridor loop with proximity detection: about 3 minutes under the sanitizers.
 engram_add_test(rtabmap laser_only LIBRARIES engram::sim END_TO_END
-  "LaserOnly.ProximityLoopClosuresCloseTheLoopsOfTheWheelOdometry")
+  "LaserOnly.ProximityLoopClosuresCloseTheLoopsOfTheWheelOdometry:LaserOnly.WithoutProximityTheMapFollowsTheRegisteredOdometry")
