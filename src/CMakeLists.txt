@@ -53,6 +53,8 @@ target_sources(engram PRIVATE
   registration/visual_registration.cpp
   registration/icp_2d.cpp
   registration/correlative_scan_matcher.cpp
+  registration/correlation_grid.cpp
+  registration/branch_and_bound_matcher.cpp
   registration/scan_odometry.cpp
   registration/point_kd_tree_2d.cpp
   # graph

@@ -96,6 +96,7 @@ engram_add_test(graph optimizer END_TO_END
 engram_add_test(graph toro END_TO_END "OptimizeToro.ReachesTheBasinWhereLevenbergMarquardtAloneStops")
 engram_add_test(registration icp)
 engram_add_test(registration correlative_scan_matcher)
+engram_add_test(registration branch_and_bound_matcher)
 engram_add_test(registration correlative_scan_matcher_real LABEL end_to_end)
 # A 77 s simulated run under the sanitizers (1 s in Release).
 engram_add_test(registration scan_odometry END_TO_END
@@ -186,6 +187,26 @@ if(ENGRAM_BUILD_EXAMPLES)
       message(STATUS "Laser log ${raw_log} not found: end-to-end test map_laser_log_${raw} skipped")
     endif()
   endforeach()
+  set(intel_corrected "${ENGRAM_DEFAULT_DATA_DIR}/laser/corrected/intel-corrected.log.gz")
+  set(fr079_raw "${ENGRAM_DEFAULT_DATA_DIR}/laser/fr079.clf.bz2")
+  if(EXISTS "${intel_corrected}" AND EXISTS "${fr079_raw}")
+    # Relations of one log scored on another's trajectory: refused, naming both files.
+    add_test(NAME eval_relations_refuses_another_log
+             COMMAND sh -c "! '$<TARGET_FILE:engram-eval>' relations '${intel_corrected}' '${fr079_raw}' \
+               2> '${CMAKE_CURRENT_BINARY_DIR}/eval_relations_refused.txt' && \
+               grep -q 'violated: at least 95 %' '${CMAKE_CURRENT_BINARY_DIR}/eval_relations_refused.txt' && \
+               grep -q 'intel-corrected.log.gz' '${CMAKE_CURRENT_BINARY_DIR}/eval_relations_refused.txt'")
+    set_tests_properties(eval_relations_refuses_another_log PROPERTIES LABELS "end_to_end")
+    # A log cut into three sessions, each a map of its own from the identity.
+    set(split_folder "${CMAKE_CURRENT_BINARY_DIR}/map_laser_log_split")
+    add_test(NAME map_laser_log_split
+             COMMAND sh -c "rm -rf '${split_folder}' && mkdir -p '${split_folder}' && \
+               '$<TARGET_FILE:engram-map>' -q --db '${split_folder}/map.db' --split-at 300,600 \
+                 '${fr079_raw}' > '${split_folder}/map.txt' && cat '${split_folder}/map.txt' && \
+               grep -q ' frames in 3 sessions' '${split_folder}/map.txt' && \
+               ! '$<TARGET_FILE:engram-map>' -q --db '${split_folder}/bad.db' --split-at 600,300 '${fr079_raw}'")
+    set_tests_properties(map_laser_log_split PROPERTIES LABELS "end_to_end")
+  endif()
 endif()
 
 # engram::sim (a separate library).

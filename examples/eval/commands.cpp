@@ -151,24 +151,18 @@ std::vector<engram::io::CarmenLaser> frontLasers(const std::string& path) {
   return lasers;
 }
 
-// --scans RAW_LOG: the corrected log's scans are those of the raw log (the same readings), so
-// each is found there by its readings (the nearest in time among identical ones), and the
-// estimate's k-th pose is the raw log's k-th laser line. Both are then stamped with k. The
-// Intel log needs it: its clock repeats, 599 of the 910 corrected stamps have several raw
-// scans within 0.05 s, so matching by stamp pairs a relation with the wrong scans.
-void stampByScans(const std::string& reference, const std::string& raw_log,
-                  const std::string& estimate_path, engram::io::Trajectory& reference_poses,
-                  engram::io::Trajectory& estimate) {
-  const std::vector<engram::io::CarmenLaser> raw = frontLasers(raw_log);
-  if (estimate.size() != raw.size()) {
-    throw engram::DataError(estimate_path + ": " + std::to_string(estimate.size()) +
-                            " poses, violated: one per laser line of " + raw_log + " (" +
-                            std::to_string(raw.size()) + ")");
-  }
+// The corrected log's scans are those of the raw log (the same readings): each corrected laser
+// line's index in the raw log's front laser lines, by its readings (the nearest in time among
+// identical ones). The Intel log needs it: its clock repeats, 599 of the 910 corrected stamps
+// have several raw scans within 0.05 s, so matching by stamp pairs a relation with the wrong
+// scans.
+std::vector<std::size_t> rawIndicesByReadings(const std::vector<engram::io::CarmenLaser>& corrected,
+                                              const std::string& reference,
+                                              const std::vector<engram::io::CarmenLaser>& raw,
+                                              const std::string& raw_log) {
   std::map<std::vector<float>, std::vector<std::size_t>> by_readings;
   for (std::size_t k = 0; k < raw.size(); ++k) by_readings[raw[k].scan.ranges].push_back(k);
-  const std::vector<engram::io::CarmenLaser> corrected = frontLasers(reference);
-  reference_poses.clear();
+  std::vector<std::size_t> indices;
   for (std::size_t c = 0; c < corrected.size(); ++c) {
     const auto found = by_readings.find(corrected[c].scan.ranges);
     if (found == by_readings.end()) {
@@ -177,13 +171,122 @@ void stampByScans(const std::string& reference, const std::string& raw_log,
                               "): its readings are not a scan of " + raw_log);
     }
     const double stamp = corrected[c].logger_stamp;
-    const std::size_t k = *std::min_element(
+    indices.push_back(*std::min_element(
         found->second.begin(), found->second.end(), [&](std::size_t a, std::size_t b) {
           return std::abs(raw[a].logger_stamp - stamp) < std::abs(raw[b].logger_stamp - stamp);
-        });
-    reference_poses.push_back({static_cast<double>(k), corrected[c].T_world_laser});
+        }));
+  }
+  return indices;
+}
+
+// EST holds one pose per laser line of the raw log: its poses are then stamped with the line's
+// index, as the relations found in that log are.
+void stampByLine(engram::io::Trajectory& estimate, const std::string& estimate_path,
+                 std::size_t lines, const std::string& raw_log) {
+  if (estimate.size() != lines) {
+    throw engram::DataError(estimate_path + ": " + std::to_string(estimate.size()) +
+                            " poses, violated: one per laser line of " + raw_log + " (" +
+                            std::to_string(lines) + ")");
   }
   for (std::size_t k = 0; k < estimate.size(); ++k) estimate[k].stamp = static_cast<double>(k);
+}
+
+const char* clockName(engram::eval::LogClock clock) {
+  switch (clock) {
+    case engram::eval::LogClock::kIpc: return "ipc";
+    case engram::eval::LogClock::kLogger: return "logger";
+    case engram::eval::LogClock::kAuto: break;
+  }
+  return "auto";
+}
+
+// The relations of REL, stamped as the estimate is. `clock` is the clock they were matched on
+// (the estimate's own when neither is a log with both).
+struct ReferenceRelations {
+  std::vector<engram::eval::Relation> relations;
+  std::size_t total = 0;  // before those whose scans were not found
+  std::string clock = "logger";
+  double max_difference = 0.05;
+  bool by_line = false;  // stamps are line numbers of a raw log
+};
+
+ReferenceRelations referenceRelations(const Arguments& arguments,
+                                      engram::io::Trajectory& estimate) {
+  const std::string& reference = arguments.inputs[0];
+  const std::string& estimate_path = arguments.inputs[1];
+  ReferenceRelations result;
+  if (arguments.max_difference) result.max_difference = *arguments.max_difference;
+  const auto relationsOf = [&](const engram::io::Trajectory& poses,
+                               const engram::io::Trajectory& stamped) {
+    if (!arguments.long_range) return engram::eval::consecutiveRelations(stamped);
+    return engram::eval::relationsOfPairs(stamped, engram::eval::longRangePairs(poses));
+  };
+  if (isCarmenLog(reference)) {
+    // A corrected log: its laser poses, on the logger clock in both of its stamps.
+    if (arguments.clock != engram::eval::LogClock::kAuto &&
+        arguments.clock != engram::eval::LogClock::kLogger) {
+      throw engram_tools::UsageError("--clock: " + reference +
+                                     " is a CARMEN log, whose relations are on the logger clock");
+    }
+    const std::vector<engram::io::CarmenLaser> corrected = frontLasers(reference);
+    engram::io::Trajectory poses;
+    for (const auto& laser : corrected) poses.push_back({laser.logger_stamp, laser.T_world_laser});
+    if (!arguments.scans) {
+      result.relations = relationsOf(poses, poses);
+    } else {
+      const std::vector<engram::io::CarmenLaser> raw = frontLasers(*arguments.scans);
+      stampByLine(estimate, estimate_path, raw.size(), *arguments.scans);
+      const std::vector<std::size_t> lines =
+          rawIndicesByReadings(corrected, reference, raw, *arguments.scans);
+      engram::io::Trajectory by_line = poses;
+      for (std::size_t c = 0; c < lines.size(); ++c) by_line[c].stamp = double(lines[c]);
+      result.relations = relationsOf(poses, by_line);
+      result.max_difference = 0.5;  // the stamps are line numbers
+      result.by_line = true;
+    }
+    result.total = result.relations.size();
+    return result;
+  }
+  if (arguments.long_range) {
+    throw engram_tools::UsageError("--long-range builds relations from a corrected log: " +
+                                   reference + " is a relations file");
+  }
+  const std::vector<engram::eval::Relation> relations = engram::io::readRelations(reference);
+  result.total = relations.size();
+  // The log whose lines have both clocks: --scans, or EST itself.
+  const std::optional<std::string> log =
+      arguments.scans ? arguments.scans
+                      : (isCarmenLog(estimate_path) ? std::optional<std::string>(estimate_path)
+                                                    : std::nullopt);
+  if (!log) {
+    if (arguments.clock != engram::eval::LogClock::kAuto) {
+      throw engram_tools::UsageError("--clock needs --scans RAW_LOG (or EST a CARMEN log): " +
+                                     estimate_path + " has one clock, its own");
+    }
+    result.relations = relations;
+    result.clock = "the estimate's";
+    return result;
+  }
+  const std::vector<engram::io::CarmenLaser> raw = frontLasers(*log);
+  std::vector<double> ipc, logger;
+  for (const auto& laser : raw) {
+    ipc.push_back(laser.stamp);
+    logger.push_back(laser.logger_stamp);
+  }
+  const engram::eval::IndexedRelations indexed = engram::eval::indexRelationsByStamp(
+      relations, ipc, logger, arguments.clock, result.max_difference);
+  if (arguments.scans) {
+    stampByLine(estimate, estimate_path, raw.size(), *log);
+  } else {
+    estimate.clear();  // EST is the log: its laser poses, one per line
+    for (std::size_t k = 0; k < raw.size(); ++k)
+      estimate.push_back({double(k), raw[k].T_world_laser});
+  }
+  result.relations = indexed.relations;
+  result.clock = clockName(indexed.clock);
+  result.max_difference = 0.5;  // the stamps are line numbers
+  result.by_line = true;
+  return result;
 }
 
 }  // namespace
@@ -251,44 +354,55 @@ void kitti(const Arguments& arguments) {
 void relations(const Arguments& arguments) {
   const std::string& reference = arguments.inputs[0];
   engram::io::Trajectory estimate = readTrajectory(arguments.inputs[1], std::nullopt);
+  const ReferenceRelations reference_relations = referenceRelations(arguments, estimate);
   engram::eval::RelationsOptions options;
-  if (arguments.max_difference) options.max_difference = *arguments.max_difference;
-  std::vector<engram::eval::Relation> relations;
-  if (arguments.scans) {
-    if (!isCarmenLog(reference)) throw engram_tools::UsageError("--scans needs REL to be a CARMEN log");
-    engram::io::Trajectory reference_poses;
-    stampByScans(reference, *arguments.scans, arguments.inputs[1], reference_poses, estimate);
-    relations = engram::eval::consecutiveRelations(reference_poses);
-    options.max_difference = 0.5;  // the stamps are line numbers
-  } else {
-    relations = isCarmenLog(reference) ? engram::eval::consecutiveRelations(laserPoses(reference))
-                                       : engram::io::readRelations(reference);
-  }
+  options.max_difference = reference_relations.max_difference;
+  options.min_coverage = 0.0;  // checked below against all of REL's relations, naming the files
   engram::eval::RelationsResult result;
-  try {
-    result = engram::eval::evaluateRelations(relations, estimate, options);
-  } catch (const engram::DataError& error) {
-    // Say where the two clocks are: a reference written with other stamps (e.g. "1.13486e+09",
-    // too few digits) cannot match.
-    char ranges[256] = "";
-    if (!relations.empty() && !estimate.empty()) {
-      std::snprintf(ranges, sizeof ranges, "; %s has stamps %.6f to %.6f, %s %.6f to %.6f",
-                    reference.c_str(), relations.front().first_stamp, relations.back().second_stamp,
-                    arguments.inputs[1].c_str(), estimate.front().stamp, estimate.back().stamp);
+  const std::size_t total = reference_relations.total;
+  const auto refuse = [&](std::size_t evaluated) {
+    char coverage[64];
+    std::snprintf(coverage, sizeof coverage, "%.1f %%",
+                  total > 0 ? 100.0 * double(evaluated) / double(total) : 0.0);
+    std::string where = reference + ": " + std::to_string(evaluated) + " of " +
+                        std::to_string(total) + " relations (" + coverage + ") find both poses in " +
+                        arguments.inputs[1] + " (" + reference_relations.clock + " clock";
+    if (!reference_relations.by_line) {
+      char ranges[256] = "";
+      if (!reference_relations.relations.empty() && !estimate.empty()) {
+        std::snprintf(ranges, sizeof ranges, "; relations at %.6f to %.6f, estimate at %.6f to %.6f",
+                      reference_relations.relations.front().first_stamp,
+                      reference_relations.relations.back().second_stamp, estimate.front().stamp,
+                      estimate.back().stamp);
+      }
+      where += ranges;
     }
-    throw engram::DataError(std::string(error.what()) + ranges);
+    throw engram::DataError(where +
+                            "), violated: at least 95 %. The Freiburg benchmark's relations "
+                            "files are on the ipc clock: give --scans RAW_LOG with EST one pose "
+                            "per laser line of RAW_LOG (engram-map's laser_trajectory.txt)");
+  };
+  if (reference_relations.relations.empty()) refuse(0);
+  try {
+    result = engram::eval::evaluateRelations(reference_relations.relations, estimate, options);
+  } catch (const engram::DataError&) {
+    refuse(0);
   }
+  if (double(result.evaluated) < 0.95 * double(total)) refuse(result.evaluated);
+  result.relations = total;
   if (arguments.json) {
     Json json;
     json["relations"] = result.relations;
     json["evaluated"] = result.evaluated;
+    json["clock"] = reference_relations.clock;
     json["translation_m"] = jsonStatistics(result.translation);
     json["rotation_rad"] = jsonStatistics(result.rotation);
     json["translation_squared_m2"] = jsonStatistics(result.translation_squared);
     json["rotation_squared_rad2"] = jsonStatistics(result.rotation_squared);
     return printJson(json);
   }
-  std::printf("%zu of %zu relations evaluated\n", result.evaluated, result.relations);
+  std::printf("%zu of %zu %srelations evaluated (%s clock)\n", result.evaluated, result.relations,
+              arguments.long_range ? "long-range " : "", reference_relations.clock.c_str());
   std::printf("translational error: %.6f +- %.6f m (max %.6f); squared %.6f +- %.6f m^2\n",
               result.translation.mean, result.translation.std, result.translation.max,
               result.translation_squared.mean, result.translation_squared.std);

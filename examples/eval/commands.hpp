@@ -2,6 +2,7 @@
 // result.
 #pragma once
 
+#include <engram/eval/relations.hpp>
 #include <engram/eval/trajectory_evaluation.hpp>
 
 #include <optional>
@@ -22,6 +23,9 @@ struct Arguments {
   engram::eval::DeltaUnit unit = engram::eval::DeltaUnit::kFrames;
   std::optional<std::string> gt_times, est_times;
   std::optional<std::string> scans;  ///< relations: the raw log REL's scans come from
+  /// relations: the clock of REL's stamps in the raw log (auto: the one they match).
+  engram::eval::LogClock clock = engram::eval::LogClock::kAuto;
+  bool long_range = false;  ///< relations: revisits of REL (a corrected log), not consecutive
   bool json = false;
 };
 

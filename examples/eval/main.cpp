@@ -5,7 +5,8 @@
 //   engram-eval rpe GT EST [--delta D] [--unit frames|s|m] [--max-difference S] [--offset S]
 //                          [--gt-times F] [--est-times F] [--json]
 //   engram-eval kitti GT EST [--json]
-//   engram-eval relations REL EST [--max-difference S] [--scans RAW_LOG] [--json]
+//   engram-eval relations REL EST [--max-difference S] [--scans RAW_LOG] [--clock auto|logger|ipc]
+//                                 [--long-range] [--json]
 //   engram-eval lcd GT_MATRIX MAP.db [--json]
 //
 // Trajectories are TUM ("stamp tx ty tz qx qy qz qw") or KITTI (12 numbers per line, stamps
@@ -15,7 +16,9 @@
 // relations file ("t1 t2 x y z roll pitch yaw") or a CARMEN log, whose consecutive laser poses
 // then give the relations (e.g. the corrected logs of the Freiburg benchmark); with --scans
 // RAW_LOG its scans are found in the raw log by their readings, and EST holds one pose per
-// laser line of RAW_LOG, in its order (a clock that repeats cannot tell them apart). MAP.db is
+// laser line of RAW_LOG, in its order (a clock that repeats cannot tell them apart); a relations
+// file's stamps are then found on the raw log's clock they match (--clock). Fewer than 95 % of
+// the relations evaluated is refused. MAP.db is
 // scored frame by frame in the order it processed them, on the first as many frames of GT_MATRIX.
 // Exit status: 0 on success, 2 on bad input.
 #include "command_line.hpp"
@@ -92,6 +95,15 @@ Arguments parse(int argc, char** argv) {
                         "find REL's scans in this raw log by their readings; EST holds one pose "
                         "per laser line of it")
       ->type_name("RAW_LOG");
+  std::string clock = "auto";
+  relations->add_option("--clock", clock,
+                        "the clock of a relations file's stamps in the raw log (auto: the one "
+                        "they match; the benchmark's relations files use ipc)")
+      ->type_name("auto|logger|ipc")
+      ->check(CLI::IsMember(std::vector<std::string>{"auto", "logger", "ipc"}));
+  relations->add_flag("--long-range", arguments.long_range,
+                      "relations between revisits of REL (a corrected log): poses within 2 m and "
+                      "30 deg, at least 30 s apart");
   CLI::App* lcd = app.add_subcommand("lcd", "loop closures of a map database against a "
                                             "ground-truth matrix, frame by frame");
   files(lcd, "GT_MATRIX", "MAP.db");
@@ -105,6 +117,9 @@ Arguments parse(int argc, char** argv) {
   if (!gt_times.empty()) arguments.gt_times = gt_times;
   if (!est_times.empty()) arguments.est_times = est_times;
   if (!scans.empty()) arguments.scans = scans;
+  arguments.clock = clock == "ipc"      ? engram::eval::LogClock::kIpc
+                    : clock == "logger" ? engram::eval::LogClock::kLogger
+                                        : engram::eval::LogClock::kAuto;
   arguments.unit = unit == "s"   ? engram::eval::DeltaUnit::kSeconds
                    : unit == "m" ? engram::eval::DeltaUnit::kMetres
                                  : engram::eval::DeltaUnit::kFrames;

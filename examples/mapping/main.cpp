@@ -41,7 +41,7 @@ Arguments parseArguments(int argc, char** argv) {
                "logs) into one database.",
                "engram-map");
   engram_tools::configureApp(app);
-  std::string export_folder, scan_odometry = "true";
+  std::string export_folder, laser_odometry = "fused";
   app.add_option("SESSION_DIR", arguments.sessions,
                  "TUM RGB-D session folders with odometry, or CARMEN logs");
   app.add_flag("--realtime", arguments.realtime, "pace the frames at their recorded stamps");
@@ -58,18 +58,27 @@ Arguments parseArguments(int argc, char** argv) {
                  "... or every R radians (0.5)")
       ->type_name("R")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--scan-odometry", scan_odometry,
-                 "CARMEN logs: register every scan against the last keyframe (true, the default) "
-                 "or use the wheel odometry (false)")
-      ->type_name("true|false")
-      ->check(CLI::IsMember({"true", "false"}));
+  app.add_option("--odometry", laser_odometry,
+                 "CARMEN logs: every scan registered against the submap of the last keyframes, "
+                 "fused with the wheels (fused, the default) or from the scans alone (scans), "
+                 "or the wheel odometry as it is (wheels)")
+      ->type_name("fused|scans|wheels")
+      ->check(CLI::IsMember({"fused", "scans", "wheels"}));
+  app.add_option("--split-at", arguments.split_at,
+                 "CARMEN logs: cut each log into sessions at these seconds from its start, each "
+                 "with its odometry reset (the multi-session experiment on one log)")
+      ->type_name("T1,T2,...")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber);
   app.add_flag("-q", arguments.quiet, "no progress line");
   const engram_tools::MappingOptionFlags mapping(
       app, {{"--db", "--database-path",
              "the map database (created, or continued with a new session)"}});
   engram_tools::parseOrExit(app, argc, argv);
   if (!export_folder.empty()) arguments.export_folder = export_folder;
-  arguments.use_scan_odometry = scan_odometry == "true";
+  arguments.laser_odometry = laser_odometry == "scans"    ? mapping::LaserOdometry::kScans
+                            : laser_odometry == "wheels" ? mapping::LaserOdometry::kWheels
+                                                         : mapping::LaserOdometry::kFused;
   arguments.print_options = mapping.printOptionsRequested();
   // Laser-only mapping closes loops by proximity ICP on a planar robot: those are its
   // defaults, which --config and --NAME VALUE can still change.

@@ -104,14 +104,16 @@ void run(const Arguments& arguments) {
   std::vector<mapping::Session> sessions;
   std::size_t total = 0;
   for (const std::string& path : arguments.sessions) {
-    sessions.emplace_back(path);
-    total += sessions.back().size();
+    for (mapping::Session& session : mapping::Session::open(path, arguments.split_at)) {
+      total += session.size();
+      sessions.push_back(std::move(session));
+    }
   }
   // The search and ICP of the map's scan matching, with the keyframes of the command line.
   engram::registration::ScanOdometryOptions scan_odometry = arguments.scan_odometry;
   scan_odometry.search = arguments.options.registration.correlative;
   scan_odometry.icp = arguments.options.registration.icp;
-  mapping::LaserFrontEnd laser(arguments.use_scan_odometry, scan_odometry);
+  mapping::LaserFrontEnd laser(arguments.laser_odometry, scan_odometry);
   engram::Rtabmap rtabmap(arguments.options);
   rtabmap.setLocalization(arguments.localization);
   engram_tools::ProgressLine progress(total, !arguments.quiet);
@@ -178,7 +180,7 @@ void run(const Arguments& arguments) {
       read, sessions.size(), done, seconds, static_cast<double>(read) / seconds,
       done > 0 ? process_ms / static_cast<double>(done) : 0.0, max_ms, loop_closures,
       arguments.localization ? "frames localized" : "loop closures accepted", rejected);
-  if (laser.tracked() > 0 && arguments.use_scan_odometry)
+  if (laser.tracked() > 0 && arguments.laser_odometry != LaserOdometry::kWheels)
     std::printf(", scan odometry registered %zu of %zu scans", laser.registered(),
                 laser.tracked());
   if (!arguments.localization && arguments.options.local_map.proximity_loop_closures)

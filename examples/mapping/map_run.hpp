@@ -5,6 +5,8 @@
 #include <engram/registration/scan_odometry.hpp>
 #include <engram/rtabmap.hpp>
 
+#include "sessions.hpp"
+
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,7 +19,9 @@ struct Arguments {
   std::optional<std::string> export_folder;
   // CARMEN logs: keyframes and scan odometry (LaserFrontEnd).
   engram::registration::ScanOdometryOptions scan_odometry;
-  bool use_scan_odometry = true;
+  LaserOdometry laser_odometry = LaserOdometry::kFused;
+  /// --split-at: each CARMEN log cut into sessions at these seconds from its start.
+  std::vector<double> split_at;
   bool realtime = false;
   bool localization = false;
   bool quiet = false;

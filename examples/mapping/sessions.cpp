@@ -5,7 +5,10 @@
 
 #include <Eigen/Geometry>
 
+#include <cstdio>
 #include <filesystem>
+#include <limits>
+#include <optional>
 #include <utility>
 
 namespace mapping {
@@ -57,6 +60,48 @@ Session::Session(const std::string& path) : path_(path) {
   }
 }
 
+std::vector<Session> Session::open(const std::string& path, const std::vector<double>& split_at) {
+  Session whole(path);
+  if (split_at.empty()) return {std::move(whole)};
+  if (!whole.laserOnly()) {
+    throw engram::DataError(path + ": --split-at cuts CARMEN logs; this is a TUM RGB-D folder");
+  }
+  const std::vector<engram::SensorData>& frames = whole.laser_frames_;
+  const double start = frames.front().stamp, end = frames.back().stamp;
+  double previous = 0.0;
+  for (const double cut : split_at) {
+    if (!(cut > previous) || !(start + cut < end)) {
+      char message[160];
+      std::snprintf(message, sizeof message,
+                    ": --split-at %g s, violated: increasing, within the log's %.1f s", cut,
+                    end - start);
+      throw engram::DataError(path + message);
+    }
+    previous = cut;
+  }
+  std::vector<Session> sessions;
+  std::size_t k = 0;
+  for (std::size_t piece = 0; piece <= split_at.size(); ++piece) {
+    const double until = piece < split_at.size() ? start + split_at[piece]
+                                                 : std::numeric_limits<double>::infinity();
+    std::vector<engram::SensorData> part;
+    std::optional<engram::Transform> origin;
+    for (; k < frames.size() && frames[k].stamp < until; ++k) {
+      engram::SensorData frame = frames[k];
+      if (!origin) origin = frame.odometry->T_odom_robot.inverse();
+      frame.odometry->T_odom_robot = *origin * frame.odometry->T_odom_robot;
+      part.push_back(std::move(frame));
+    }
+    if (part.empty()) {
+      throw engram::DataError(path + ": --split-at leaves session " + std::to_string(piece + 1) +
+                              " without a laser line");
+    }
+    sessions.push_back(Session(path + " (session " + std::to_string(piece + 1) + ")",
+                               std::move(part)));
+  }
+  return sessions;
+}
+
 std::size_t Session::size() const {
   return tum_ ? tum_->size() : laser_frames_.size();
 }
@@ -65,13 +110,13 @@ engram::SensorData Session::frame(std::size_t k) const {
   return tum_ ? tum_->frame(k) : laser_frames_.at(k);
 }
 
-LaserFrontEnd::LaserFrontEnd(bool scan_odometry,
+LaserFrontEnd::LaserFrontEnd(LaserOdometry odometry,
                              const engram::registration::ScanOdometryOptions& options)
-    : scan_odometry_(scan_odometry), options_(options), odometry_(options) {}
+    : mode_(odometry), options_(options), odometry_(options) {}
 
 bool LaserFrontEnd::track(engram::SensorData& frame) {
   ++tracked_;
-  if (!scan_odometry_) {
+  if (mode_ == LaserOdometry::kWheels) {
     const engram::Transform& wheel = frame.odometry->T_odom_robot;
     const bool keyframe = !last_keyframe_ || moved(*last_keyframe_, wheel, options_);
     if (keyframe) {
@@ -83,7 +128,8 @@ bool LaserFrontEnd::track(engram::SensorData& frame) {
     return keyframe;
   }
   const engram::registration::ScanOdometryPose pose =
-      odometry_.track(frame.scan, frame.odometry->T_odom_robot);
+      mode_ == LaserOdometry::kScans ? odometry_.track(frame.scan, frame.stamp)
+                                     : odometry_.track(frame.scan, frame.odometry->T_odom_robot);
   registered_ += pose.registered;
   frame.odometry->T_odom_robot = pose.pose;
   frame.odometry->covariance = pose.covariance;

@@ -2,16 +2,26 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
+#include <map>
 #include <utility>
+#include <vector>
 
 #include <Eigen/Geometry>
 
 #include "engram/core/check.hpp"
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
+#include "correlation_grid.hpp"
+#include "scan_points.hpp"
 
 namespace engram::registration {
 namespace {
+
+// Scans only: the velocity of the constant-velocity prediction is measured over the registered
+// poses of the last half second, and only over at least 50 ms.
+constexpr double kVelocityWindow = 0.5;
+constexpr double kMinimumVelocityBaseline = 0.05;
 
 // A still robot's odometry still errs by the encoders' resolution: a floor that keeps the
 // covariance invertible (1 mm, 1 mrad, the plane constraint's).
@@ -90,16 +100,139 @@ std::optional<std::string> ScanOdometryOptions::validate() const {
     return optionViolation("ScanOdometryOptions::consistency_gate", consistency_gate,
                            "> 0, finite");
   }
+  if (submap_keyframes < 1)
+    return optionViolation("ScanOdometryOptions::submap_keyframes", submap_keyframes, ">= 1");
   if (auto error = search.validate()) return error;
   return icp.validate();
 }
 
+namespace {
+
+// A keyframe of the submap: its odometry pose and its returns in its robot frame.
+struct SubmapKeyframe {
+  Transform pose;
+  std::vector<Eigen::Vector2f> points;
+};
+
+Transform planarTransform(double x, double y, double yaw) {
+  Transform transform = Transform::Identity();
+  transform.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  transform.translation() = Eigen::Vector3d(x, y, 0.0);
+  return transform;
+}
+
+}  // namespace
+
 struct ScanOdometry::Impl {
   ScanOdometryOptions options;
-  std::optional<LaserScan> keyframe_scan;
+  std::deque<SubmapKeyframe> keyframes;              // oldest first; empty before the first scan
   bool keyframe_usable = false;                      // enough returns to register anything against
-  Transform keyframe_pose = Transform::Identity();   // T_odom_keyframe
-  Transform keyframe_wheel = Transform::Identity();  // the wheel odometry there
+  Transform keyframe_wheel = Transform::Identity();  // the wheel odometry at the newest keyframe
+  // The submap in the newest keyframe's frame: its points and their correlation grid.
+  std::vector<Eigen::Vector2f> submap_points;
+  std::optional<CorrelationGrid> submap_grid;
+  // Scans only: the last scan's pose and stamp, the registered poses of the last
+  // kVelocityWindow seconds (oldest first), and the velocity they give (x, y, yaw per second,
+  // in the last scan's frame).
+  Transform last_pose = Transform::Identity();
+  double last_stamp = 0.0;
+  std::deque<std::pair<double, Transform>> recent;
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+
+  // The velocity over the registered poses of the last kVelocityWindow seconds: over more than
+  // two scans, so that a log clock that stamps two scans alike (the Intel log's repeats) or a
+  // jittery one does not make a velocity out of a few milliseconds.
+  void updateVelocity(double stamp, const Transform& pose) {
+    recent.emplace_back(stamp, pose);
+    while (recent.size() > 2 && stamp - recent[1].first >= kVelocityWindow) recent.pop_front();
+    const double elapsed = stamp - recent.front().first;
+    if (elapsed < kMinimumVelocityBaseline) return;  // keep the last estimate
+    const Eigen::Vector3d moved = planarDifference(recent.front().second, pose);
+    // From the oldest pose's frame to the newest's: the translation turned back by the yaw.
+    const Eigen::Vector2d in_newest = Eigen::Rotation2Dd(-moved.z()) * moved.head<2>();
+    velocity = Eigen::Vector3d(in_newest.x(), in_newest.y(), moved.z()) / elapsed;
+  }
+
+  const Transform& keyframePose() const { return keyframes.back().pose; }
+
+  void addKeyframe(const LaserScan& scan, const Transform& pose, const Transform& wheel) {
+    SubmapKeyframe keyframe{pose, robotFramePoints(scan, "scan")};
+    keyframe_usable = keyframe.points.size() >= 3;
+    keyframe_wheel = wheel;
+    keyframes.push_back(std::move(keyframe));
+    while (keyframes.size() > static_cast<std::size_t>(options.submap_keyframes))
+      keyframes.pop_front();
+    rebuildSubmap();
+  }
+
+  // The keyframes' points in the newest one's frame, one per cell of the search grid (their
+  // mean): a submap is a map of the walls, not a stack of scans, and ICP's correspondence
+  // ratio (over max(|from|, |to|)) then compares a scan with about one scan's worth of map.
+  // A submap of one keyframe is its scan as it is.
+  void rebuildSubmap() {
+    submap_points = keyframes.back().points;
+    if (keyframes.size() > 1) mergeKeyframes();
+    submap_grid.reset();
+    const std::vector<Eigen::Vector2d> usable =
+        usablePoints(submap_points, options.search.max_range);
+    if (usable.size() >= 3) submap_grid.emplace(usable, options.search);
+  }
+
+  void mergeKeyframes() {
+    const Transform to_newest = keyframes.back().pose.inverse();
+    const double cell = options.search.resolution;
+    std::map<std::pair<long, long>, std::pair<Eigen::Vector2d, int>> cells;
+    for (const SubmapKeyframe& old : keyframes) {
+      const Transform relative = to_newest * old.pose;
+      const Eigen::Matrix2d rotation = relative.linear().topLeftCorner<2, 2>();
+      const Eigen::Vector2d translation = relative.translation().head<2>();
+      for (const Eigen::Vector2f& point : old.points) {
+        const Eigen::Vector2d placed = rotation * point.cast<double>() + translation;
+        auto& [sum, count] = cells[{static_cast<long>(std::floor(placed.x() / cell)),
+                                    static_cast<long>(std::floor(placed.y() / cell))}];
+        if (count == 0) sum.setZero();
+        sum += placed;
+        ++count;
+      }
+    }
+    submap_points.clear();
+    for (const auto& [key, sum_count] : cells) {
+      submap_points.push_back((sum_count.first / sum_count.second).cast<float>());
+    }
+  }
+
+  // The scan's registration against the submap, from `guess` (T_keyframe_scan).
+  RegistrationResult registerToSubmap(const std::vector<Eigen::Vector2f>& points,
+                                      const Transform& guess) const {
+    const std::vector<Eigen::Vector2d> usable = usablePoints(points, options.search.max_range);
+    if (!submap_grid || usable.size() < 3) {
+      RegistrationResult result;
+      result.status = RegistrationStatus::kTooFewCorrespondences;
+      result.message = "correlative search: the scan or the submap has fewer than 3 points "
+                       "within max_range";
+      return result;
+    }
+    const CorrelativeMatch match =
+        searchCorrelationGrid(*submap_grid, usable, guess, options.search);
+    return registerScans2d(submap_points, points, match.transform, options.icp);
+  }
+
+  // The keyframe rule of ScanOdometryPose::keyframe, for a scan at `motion` from the newest
+  // keyframe.
+  bool isKeyframe(const Transform& motion, bool registered) const {
+    const double distance = motion.translation().norm();
+    const double turn = Eigen::AngleAxisd(motion.linear()).angle();
+    const bool moved =
+        distance >= options.keyframe_translation || turn >= options.keyframe_rotation;
+    // A scan that did not register (too few returns, a crowd around the robot) would be a
+    // poor reference for the next ones: it replaces the keyframe only once the robot is
+    // farther from the keyframe than the search window's size (the scans then overlap less
+    // and less), or when the keyframe itself has too few returns to register anything
+    // against.
+    const bool far =
+        distance > options.search.linear_window || turn > options.search.angular_window;
+    return !keyframe_usable || (moved && (registered || far));
+  }
 };
 
 ScanOdometry::ScanOdometry(const ScanOdometryOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -112,7 +245,11 @@ ScanOdometry::ScanOdometry(ScanOdometry&&) noexcept = default;
 ScanOdometry& ScanOdometry::operator=(ScanOdometry&&) noexcept = default;
 
 void ScanOdometry::reset() {
-  impl_->keyframe_scan.reset();
+  impl_->keyframes.clear();
+  impl_->submap_points.clear();
+  impl_->submap_grid.reset();
+  impl_->recent.clear();
+  impl_->velocity.setZero();
 }
 
 Matrix6d ScanOdometry::wheelCovariance(const Transform& motion) const {
@@ -137,11 +274,8 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
     throw DataError("ScanOdometry::track: the wheel odometry pose is not finite");
   Impl& odometry = *impl_;
   ScanOdometryPose result;
-  if (!odometry.keyframe_scan) {
-    odometry.keyframe_usable = scan.toPoints().size() >= 3;
-    odometry.keyframe_scan = scan;
-    odometry.keyframe_pose = wheel;
-    odometry.keyframe_wheel = wheel;
+  if (odometry.keyframes.empty()) {
+    odometry.addKeyframe(scan, wheel, wheel);
     result.pose = wheel;
     result.covariance = wheelCovariance(Transform::Identity());
     result.keyframe = true;
@@ -150,8 +284,8 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   const Transform wheel_motion = odometry.keyframe_wheel.inverse() * wheel;
   Transform motion = wheel_motion;
   result.covariance = wheelCovariance(wheel_motion);
-  const RegistrationResult registration = registerScansSearched(
-      *odometry.keyframe_scan, scan, wheel_motion, odometry.options.search, odometry.options.icp);
+  const std::vector<Eigen::Vector2f> points = robotFramePoints(scan, "scan");
+  const RegistrationResult registration = odometry.registerToSubmap(points, wheel_motion);
   if (registration.accepted()) {
     const std::optional<FusedMotion> fused = fuseMotion(
         wheel_motion, result.covariance, registration, odometry.options.consistency_gate);
@@ -168,24 +302,53 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   } else {
     result.message = registration.message;
   }
-  result.pose = odometry.keyframe_pose * motion;
-  const double distance = motion.translation().norm();
-  const double turn = Eigen::AngleAxisd(motion.linear()).angle();
-  const bool moved = distance >= odometry.options.keyframe_translation ||
-                     turn >= odometry.options.keyframe_rotation;
-  // A scan that did not register (too few returns, a crowd around the robot) would be a poor
-  // reference for the next ones: it replaces the keyframe only once the robot is farther from
-  // the keyframe than the search window's size (the scans then overlap less and less), or
-  // when the keyframe itself has too few returns to register anything against.
-  const bool far = distance > odometry.options.search.linear_window ||
-                   turn > odometry.options.search.angular_window;
-  result.keyframe = !odometry.keyframe_usable || (moved && (result.registered || far));
-  if (result.keyframe) {
-    odometry.keyframe_usable = scan.toPoints().size() >= 3;
-    odometry.keyframe_scan = scan;
-    odometry.keyframe_pose = result.pose;
-    odometry.keyframe_wheel = wheel;
+  result.pose = odometry.keyframePose() * motion;
+  result.keyframe = odometry.isKeyframe(motion, result.registered);
+  if (result.keyframe) odometry.addKeyframe(scan, result.pose, wheel);
+  return result;
+}
+
+ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
+  if (std::optional<std::string> error = scan.validate())
+    throw DataError("ScanOdometry::track: " + *error);
+  if (!std::isfinite(stamp)) throw DataError("ScanOdometry::track: the stamp is not finite");
+  Impl& odometry = *impl_;
+  ScanOdometryPose result;
+  if (odometry.keyframes.empty()) {
+    odometry.addKeyframe(scan, Transform::Identity(), Transform::Identity());
+    odometry.last_pose = Transform::Identity();
+    odometry.last_stamp = stamp;
+    odometry.recent.assign(1, {stamp, Transform::Identity()});
+    odometry.velocity.setZero();
+    result.covariance = wheelCovariance(Transform::Identity());
+    result.keyframe = true;
+    return result;
   }
+  const double dt = std::max(0.0, stamp - odometry.last_stamp);
+  const Eigen::Vector3d step = odometry.velocity * dt;
+  const Transform predicted = odometry.last_pose * planarTransform(step.x(), step.y(), step.z());
+  Transform motion = odometry.keyframePose().inverse() * predicted;
+  result.covariance = wheelCovariance(motion);
+  const std::vector<Eigen::Vector2f> points = robotFramePoints(scan, "scan");
+  const RegistrationResult registration = odometry.registerToSubmap(points, motion);
+  if (registration.accepted()) {
+    motion = registration.transform;
+    result.covariance = registration.information.inverse();
+    result.registered = true;
+  } else {
+    result.message = registration.message;
+  }
+  // Rebuilt from (x, y, yaw), as every pose of this odometry: the keyframe's inverse (a
+  // transpose) is exact only for an orthonormal rotation, and the prediction goes through it
+  // and back, so that a rounding error would double with every keyframe.
+  const Eigen::Vector3d planar =
+      planarDifference(Transform::Identity(), odometry.keyframePose() * motion);
+  result.pose = planarTransform(planar.x(), planar.y(), planar.z());
+  if (result.registered) odometry.updateVelocity(stamp, result.pose);
+  odometry.last_pose = result.pose;
+  odometry.last_stamp = std::max(odometry.last_stamp, stamp);
+  result.keyframe = odometry.isKeyframe(motion, result.registered);
+  if (result.keyframe) odometry.addKeyframe(scan, result.pose, Transform::Identity());
   return result;
 }
 

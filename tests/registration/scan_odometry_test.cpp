@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <random>
 
 #include <Eigen/Eigenvalues>
@@ -105,6 +106,11 @@ TEST(ScanOdometryOptions, ValidateNamesTheViolatedField) {
     options.consistency_gate = value;
     expectNamed(options, "ScanOdometryOptions::consistency_gate");
   }
+  for (const int value : {0, -3}) {
+    ScanOdometryOptions options;
+    options.submap_keyframes = value;
+    expectNamed(options, "ScanOdometryOptions::submap_keyframes");
+  }
   ScanOdometryOptions options;
   options.search.resolution = 0.0;
   expectNamed(options, "CorrelativeOptions::resolution");
@@ -158,9 +164,9 @@ TEST(ScanOdometry, TracksAPathFarBetterThanBiasedWheelOdometry) {
   const std::vector<Transform> truth = path(0.1);
   ASSERT_GE(truth.size(), 80U);
   // 3 degrees per 0.5 m: 50 degrees of heading error after the 8.5 m. Measured: laser
-  // odometry 4.7 cm / 0.81 degrees off at the end, the wheels 2.86 m / 50.4 degrees. (With
-  // unbiased wheels the laser odometry ends 0.6 cm / 0.04 degrees off: most of the 0.81
-  // degrees is the pull of the wheels' biased rotation through the fusion.)
+  // odometry 2.0 cm / 0.26 degrees off at the end (4.7 cm / 0.81 degrees against the last
+  // keyframe alone, before the submap), the wheels 2.86 m / 50.4 degrees. Most of what is left
+  // is the pull of the wheels' biased rotation through the fusion (scans only: 0.4 cm).
   const std::vector<Transform> wheel = wheelOdometry(truth, 6.0 * kDegree);
   ScanOdometry odometry;
   std::vector<ScanOdometryPose> poses;
@@ -194,6 +200,64 @@ TEST(ScanOdometry, TracksAPathFarBetterThanBiasedWheelOdometry) {
   // Keyframes every 0.5 m of the 8.5 m (or 0.5 rad of the turn): measured 16.
   EXPECT_GE(keyframes, 15U);
   EXPECT_LE(keyframes, 20U);
+}
+
+// The end error of the scan odometry along path(0.1), relative to the first pose, with scans
+// of `noise` metres range noise; `wheel_bias` as wheelOdometry's, or scans only (stamps 0.1 s
+// apart, 1 m/s) when absent.
+struct PathRun {
+  Transform end_error = Transform::Identity();
+  double worst = 0.0;
+  std::size_t registered = 0;
+  std::size_t keyframes = 0;
+};
+
+PathRun runPath(const ScanOdometryOptions& options, double noise,
+                std::optional<double> wheel_bias) {
+  const std::vector<Transform> truth = path(0.1);
+  const std::vector<Transform> wheel = wheelOdometry(truth, wheel_bias.value_or(0.0));
+  ScanOdometry odometry(options);
+  PathRun run;
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    const LaserScan scan = laserScan(truth[k], static_cast<std::uint32_t>(k + 1), noise);
+    const ScanOdometryPose pose = wheel_bias ? odometry.track(scan, wheel[k])
+                                             : odometry.track(scan, 0.1 * static_cast<double>(k));
+    // Scans only start at the identity, the wheels at truth[0].
+    const Transform expected = wheel_bias ? truth[k] : truth.front().inverse() * truth[k];
+    run.end_error = expected.inverse() * pose.pose;
+    run.worst = std::max(run.worst, run.end_error.translation().norm());
+    run.registered += pose.registered;
+    run.keyframes += pose.keyframe;
+  }
+  return run;
+}
+
+TEST(ScanOdometry, ScansOnlyTrackThePathFromAConstantVelocityPrediction) {
+  const PathRun run = runPath(ScanOdometryOptions(), 0.01, std::nullopt);
+  std::printf("[          ] scans only: %zu registered, %zu keyframes; end error %.4f m %.3f deg "
+              "(worst %.4f m)\n",
+              run.registered, run.keyframes, run.end_error.translation().norm(),
+              rotationAngle(run.end_error) / kDegree, run.worst);
+  EXPECT_EQ(run.registered, path(0.1).size() - 1) << "every scan after the first";
+  EXPECT_LT(run.end_error.translation().norm(), 0.05);
+  EXPECT_LT(rotationAngle(run.end_error), 1.0 * kDegree);
+  EXPECT_LT(run.worst, 0.05);
+  EXPECT_GE(run.keyframes, 15U);
+}
+
+TEST(ScanOdometry, TheSubmapDriftsLessThanTheLastKeyframeAlone) {
+  // Noisy scans (3 cm), scans only: each keyframe-to-keyframe registration adds its error;
+  // the submap's scans agree with each other over the last metres.
+  ScanOdometryOptions single;
+  single.submap_keyframes = 1;
+  const PathRun alone = runPath(single, 0.03, std::nullopt);
+  const PathRun submap = runPath(ScanOdometryOptions(), 0.03, std::nullopt);
+  std::printf("[          ] last keyframe: %.4f m %.3f deg (worst %.4f m); submap: %.4f m %.3f deg "
+              "(worst %.4f m)\n",
+              alone.end_error.translation().norm(), rotationAngle(alone.end_error) / kDegree,
+              alone.worst, submap.end_error.translation().norm(),
+              rotationAngle(submap.end_error) / kDegree, submap.worst);
+  EXPECT_LT(submap.worst, alone.worst);
 }
 
 TEST(ScanOdometry, AKeyframeAppearsWhenTheMotionReachesKeyframeTranslation) {

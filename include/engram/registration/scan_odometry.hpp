@@ -1,5 +1,6 @@
-// Laser odometry: each scan registered against the last keyframe scan (correlative search,
-// then ICP), started from the wheel odometry's motion. Wheel odometry drifts within metres,
+// Laser odometry: each scan registered against a local submap of the last keyframe scans
+// (correlative search, then ICP), started from the wheel odometry's motion or, without wheels,
+// from a constant-velocity prediction. Wheel odometry drifts within metres,
 // above all in rotation (the Intel Research Lab log errs by 3.6 degrees per 0.7 m); consecutive
 // scans of the same walls do not. The odometry a laser-only map is built on (RTAB-Map's
 // OdometryICP plays this part in the reference implementation).
@@ -40,6 +41,14 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   /// is at most this (> 0; default 16.27, the chi-square quantile of 3 degrees of freedom at
   /// 0.999). It rejects the slides of a corridor that the scans alone cannot see.
   double consistency_gate = 16.27;
+  /// Scans are registered against the local submap: the points of the last this many
+  /// keyframes, placed by their odometry poses in the frame of the newest (>= 1; default 10,
+  /// about 5 m of trajectory at the default keyframe spacing). Registering against one
+  /// keyframe adds one registration error per keyframe to the odometry, a random walk that
+  /// bends a long corridor; against a submap (the local SLAM of Cartographer and Hector SLAM)
+  /// the scans of the last metres agree with each other, and the error grows only as the
+  /// submap moves on. 1: the last keyframe alone.
+  int submap_keyframes = 10;
   CorrelativeOptions search;
   IcpOptions icp;
 
@@ -48,8 +57,9 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
 
 /// One scan's odometry.
 struct ENGRAM_EXPORT ScanOdometryPose {
-  /// T_odom_robot: the keyframe's pose composed with the scan's registration (or, when it
-  /// failed, with the wheel odometry's motion since the keyframe).
+  /// T_odom_robot: the newest keyframe's pose composed with the scan's registration against
+  /// the submap (or, when it failed, with the wheel odometry's motion since the keyframe, or
+  /// the constant-velocity prediction without wheels).
   Transform pose = Transform::Identity();
   /// Covariance of the motion from the previous keyframe to this scan (x, y, z, rx, ry, rz):
   /// of the registration fused with the wheel odometry (fuseMotion), or the wheel odometry's
@@ -100,6 +110,16 @@ class ENGRAM_EXPORT ScanOdometry {
   /// both odometries start together). Throws DataError when the scan is invalid
   /// (LaserScan::validate) or `wheel` is not finite.
   ScanOdometryPose track(const LaserScan& scan, const Transform& wheel);
+
+  /// Tracks `scan` from the scans alone (a robot without wheel odometry: a handheld or legged
+  /// lidar, or a log whose odometry is not the robot's), taken at `stamp` (seconds). The guess
+  /// is the constant-velocity prediction: the motion of the last two scans, per second, over
+  /// the time since the last one. An accepted registration is kept as it is (nothing to gate
+  /// it against; its covariance is the registration's); a rejected one leaves the scan at the
+  /// prediction, with the covariance of the error model over the predicted motion. The first
+  /// scan is placed at the identity. One object tracks with wheels or without, not both:
+  /// reset() between. Throws DataError when the scan is invalid or `stamp` is not finite.
+  ScanOdometryPose track(const LaserScan& scan, double stamp);
   /// The wheel odometry's covariance of `motion` (x, y, z, rx, ry, rz) by the error model of
   /// the options; z, roll and pitch get (1 mm, 1 mrad)^2, the plane constraint.
   Matrix6d wheelCovariance(const Transform& motion) const;

@@ -1,0 +1,199 @@
+#include "engram/registration/branch_and_bound_matcher.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <Eigen/Geometry>
+
+#include "engram/core/errors.hpp"
+#include "engram/core/options.hpp"
+#include "correlation_grid.hpp"
+
+namespace engram::registration {
+namespace {
+
+constexpr int kMaxDepth = 10;
+constexpr double kPi = 3.14159265358979323846;
+
+// A block of 2^height x 2^height translations at one rotation, from (u, v) up, with the upper
+// bound of its scores (the exact score at height 0).
+struct Candidate {
+  float score = 0.0F;
+  int rotation = 0;
+  int u = 0;
+  int v = 0;
+};
+
+bool byScore(const Candidate& a, const Candidate& b) { return a.score > b.score; }
+
+}  // namespace
+
+std::optional<std::string> BranchAndBoundOptions::validate() const {
+  if (!(resolution > 0.0) || !std::isfinite(resolution))
+    return optionViolation("BranchAndBoundOptions::resolution", resolution, "> 0, finite");
+  if (depth < 1 || depth > kMaxDepth)
+    return optionViolation("BranchAndBoundOptions::depth", depth, ">= 1 and <= 10");
+  if (!(max_range > 0.0) || !std::isfinite(max_range))
+    return optionViolation("BranchAndBoundOptions::max_range", max_range, "> 0, finite");
+  // The grid covers the submap's points within max_range: bound its side.
+  if (2.0 * max_range / resolution > 8192.0) {
+    return optionViolation("BranchAndBoundOptions::resolution", resolution,
+                           "2 max_range / resolution <= 8192 (the grid's side)");
+  }
+  if (!(min_score > 0.0 && min_score <= 1.0))
+    return optionViolation("BranchAndBoundOptions::min_score", min_score, "in (0, 1]");
+  return std::nullopt;
+}
+
+struct BranchAndBoundMatcher::Impl {
+  BranchAndBoundOptions options;
+  std::optional<CorrelationGrid> grid;
+  // levels[h]: the maximum of the finest cells over the 2^h x 2^h block from each cell.
+  std::vector<std::vector<float>> levels;
+
+  float at(int height, int x, int y) const {
+    if (x < 0 || y < 0 || x >= grid->width() || y >= grid->height()) return 0.0F;
+    return levels[static_cast<std::size_t>(height)]
+                 [static_cast<std::size_t>(y) * grid->width() + x];
+  }
+
+  // The scan's score at height `height` for the translation steps (u, v) of `rotation`.
+  float score(int height, const std::vector<int>& cell_x, const std::vector<int>& cell_y,
+              std::size_t count, const Candidate& candidate) const {
+    const std::size_t base = static_cast<std::size_t>(candidate.rotation) * count;
+    float sum = 0.0F;
+    for (std::size_t p = 0; p < count; ++p)
+      sum += at(height, cell_x[base + p] + candidate.u, cell_y[base + p] + candidate.v);
+    return sum;
+  }
+};
+
+BranchAndBoundMatcher::BranchAndBoundMatcher(const std::vector<Eigen::Vector2f>& points,
+                                             const BranchAndBoundOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  requireValid(options);
+  impl_->options = options;
+  const std::vector<Eigen::Vector2d> usable = usablePoints(points, options.max_range);
+  if (usable.size() < 3) {
+    throw DataError("BranchAndBoundMatcher: the submap has " + std::to_string(usable.size()) +
+                    " points within max_range, violated: at least 3");
+  }
+  const int coarsest = 1 << (options.depth - 1);
+  impl_->grid.emplace(usable, options.resolution, coarsest);
+  impl_->levels.push_back(impl_->grid->fineCells());
+  for (int height = 1; height < options.depth; ++height)
+    impl_->levels.push_back(impl_->grid->blockMaximum(1 << height));
+}
+
+BranchAndBoundMatcher::~BranchAndBoundMatcher() = default;
+BranchAndBoundMatcher::BranchAndBoundMatcher(BranchAndBoundMatcher&&) noexcept = default;
+BranchAndBoundMatcher& BranchAndBoundMatcher::operator=(BranchAndBoundMatcher&&) noexcept =
+    default;
+
+std::size_t BranchAndBoundMatcher::memoryBytes() const {
+  std::size_t bytes = 0;
+  for (const std::vector<float>& level : impl_->levels) bytes += level.size() * sizeof(float);
+  return bytes;
+}
+
+std::optional<CorrelativeMatch> BranchAndBoundMatcher::match(
+    const std::vector<Eigen::Vector2f>& scan, const Transform& guess, double linear_window,
+    double angular_window) const {
+  if (!(linear_window >= 0.0) || !std::isfinite(linear_window) || !(angular_window >= 0.0) ||
+      !std::isfinite(angular_window)) {
+    throw InvalidOptionsError("BranchAndBoundMatcher::match: window " +
+                              std::to_string(linear_window) + " m, " +
+                              std::to_string(angular_window) +
+                              " rad, violated: >= 0, finite");
+  }
+  if (!guess.matrix().allFinite())
+    throw InvalidOptionsError("BranchAndBoundMatcher::match: the guess is not finite");
+  const Impl& matcher = *impl_;
+  const std::vector<Eigen::Vector2d> points = usablePoints(scan, matcher.options.max_range);
+  if (points.size() < 3) return std::nullopt;
+  const double r = matcher.options.resolution;
+  const Eigen::Vector2d t_guess = guess.translation().head<2>();
+  const double yaw_guess = std::atan2(guess.linear()(1, 0), guess.linear()(0, 0));
+  double farthest = r;
+  for (const Eigen::Vector2d& point : points) farthest = std::max(farthest, point.norm());
+  // The rotation step moves the farthest point by one cell (Olson 2009).
+  const double step = std::acos(std::max(-1.0, 1.0 - r * r / (2.0 * farthest * farthest)));
+  std::vector<double> yaws;
+  if (angular_window >= kPi) {
+    const int count = static_cast<int>(std::ceil(2.0 * kPi / step));
+    for (int k = 0; k < count; ++k) yaws.push_back(yaw_guess + 2.0 * kPi * k / count);
+  } else {
+    const int half = angular_window > 0.0 ? static_cast<int>(std::ceil(angular_window / step)) : 0;
+    for (int k = -half; k <= half; ++k)
+      yaws.push_back(yaw_guess + (half > 0 ? angular_window * k / half : 0.0));
+  }
+  const int n = static_cast<int>(std::floor(linear_window / r));
+  const int side = 2 * n + 1;  // translation steps per axis, u in [0, side) for -n .. n
+  const std::size_t count = points.size();
+  std::vector<int> cell_x(yaws.size() * count), cell_y(yaws.size() * count);
+  for (std::size_t k = 0; k < yaws.size(); ++k) {
+    const Eigen::Rotation2Dd rotation(yaws[k]);
+    for (std::size_t p = 0; p < count; ++p) {
+      const Eigen::Vector2d moved =
+          rotation * points[p] + t_guess - Eigen::Vector2d::Constant(n * r);
+      cell_x[k * count + p] = matcher.grid->cellX(moved.x());
+      cell_y[k * count + p] = matcher.grid->cellY(moved.y());
+    }
+  }
+  // The coarsest candidates, then depth first, best bound first (Hess et al. 2016, Alg. 3).
+  const int top = matcher.options.depth - 1;
+  const int block = 1 << top;
+  std::vector<Candidate> candidates;
+  for (std::size_t k = 0; k < yaws.size(); ++k) {
+    for (int u = 0; u < side; u += block) {
+      for (int v = 0; v < side; v += block) {
+        Candidate candidate{0.0F, static_cast<int>(k), u, v};
+        candidate.score = matcher.score(top, cell_x, cell_y, count, candidate);
+        candidates.push_back(candidate);
+      }
+    }
+  }
+  std::sort(candidates.begin(), candidates.end(), byScore);
+  // Only a pose at min_score or better is of use: it prunes from the start.
+  float best = static_cast<float>(matcher.options.min_score * static_cast<double>(count)) -
+               1e-4F * static_cast<float>(count);
+  std::optional<Candidate> found;
+  const auto search = [&](const auto& self, const std::vector<Candidate>& level,
+                          int height) -> void {
+    for (const Candidate& candidate : level) {
+      if (candidate.score <= best) return;  // sorted: no later one does better
+      if (height == 0) {
+        best = candidate.score;
+        found = candidate;
+        continue;
+      }
+      const int half = 1 << (height - 1);
+      std::vector<Candidate> children;
+      for (const int du : {0, half}) {
+        for (const int dv : {0, half}) {
+          Candidate child{0.0F, candidate.rotation, candidate.u + du, candidate.v + dv};
+          if (child.u >= side || child.v >= side) continue;
+          child.score = matcher.score(height - 1, cell_x, cell_y, count, child);
+          children.push_back(child);
+        }
+      }
+      std::sort(children.begin(), children.end(), byScore);
+      self(self, children, height - 1);
+    }
+  };
+  search(search, candidates, top);
+  if (!found) return std::nullopt;
+  CorrelativeMatch match;
+  match.points = count;
+  match.score = static_cast<double>(found->score) / static_cast<double>(count);
+  const Eigen::Vector2d translation = t_guess + r * Eigen::Vector2d(found->u - n, found->v - n);
+  match.transform = Transform::Identity();
+  match.transform.linear() =
+      Eigen::AngleAxisd(yaws[static_cast<std::size_t>(found->rotation)], Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
+  match.transform.translation() = Eigen::Vector3d(translation.x(), translation.y(), 0.0);
+  return match;
+}
+
+}  // namespace engram::registration

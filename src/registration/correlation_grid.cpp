@@ -1,0 +1,192 @@
+#include "correlation_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "engram/core/check.hpp"
+
+namespace engram::registration {
+namespace {
+
+// The kernel reaches 3 standard deviations (one cell each): exp(-4.5) beyond is negligible.
+constexpr int kKernelCells = 3;
+
+// A coarse block of translations at one rotation, with the upper bound of its scores.
+struct Block {
+  double bound = 0.0;
+  int rotation = 0;
+  int u = 0;  // first translation step of the block on x, from -n
+  int v = 0;
+};
+
+}  // namespace
+
+std::vector<Eigen::Vector2d> usablePoints(const std::vector<Eigen::Vector2f>& points,
+                                          double max_range) {
+  std::vector<Eigen::Vector2d> usable;
+  usable.reserve(points.size());
+  for (const Eigen::Vector2f& point : points) {
+    if (point.allFinite() && point.norm() <= max_range) usable.push_back(point.cast<double>());
+  }
+  return usable;
+}
+
+CorrelationGrid::CorrelationGrid(const std::vector<Eigen::Vector2d>& points,
+                                 const CorrelativeOptions& options)
+    : CorrelationGrid(points, options.resolution, options.coarse_factor) {}
+
+CorrelationGrid::CorrelationGrid(const std::vector<Eigen::Vector2d>& points, double resolution,
+                                 int coarse_factor)
+    : resolution_(resolution), coarse_factor_(coarse_factor) {
+  ENGRAM_CHECK(!points.empty(), "CorrelationGrid: no points");
+  ENGRAM_CHECK(coarse_factor >= 1, "CorrelationGrid: coarse_factor ", coarse_factor, " < 1");
+  Eigen::Vector2d low = points.front(), high = points.front();
+  for (const Eigen::Vector2d& point : points) {
+    low = low.cwiseMin(point);
+    high = high.cwiseMax(point);
+  }
+  // Zero cells around the points, wider than a coarse block: a block that starts outside
+  // the grid covers only zero cells, so 0 outside is exact for the bound too.
+  const int pad = kKernelCells + coarse_factor + 1;
+  origin_ = low - Eigen::Vector2d::Constant(pad * resolution_);
+  width_ = static_cast<int>(std::ceil((high.x() - low.x()) / resolution_)) + 2 * pad + 1;
+  height_ = static_cast<int>(std::ceil((high.y() - low.y()) / resolution_)) + 2 * pad + 1;
+  fine_.assign(static_cast<std::size_t>(width_) * height_, 0.0F);
+  for (const Eigen::Vector2d& point : points) splat(point);
+  coarse_ = blockMaximum(coarse_factor);
+}
+
+void CorrelationGrid::splat(const Eigen::Vector2d& point) {
+  const int cx = cellX(point.x()), cy = cellY(point.y());
+  for (int y = cy - kKernelCells; y <= cy + kKernelCells; ++y) {
+    for (int x = cx - kKernelCells; x <= cx + kKernelCells; ++x) {
+      const Eigen::Vector2d centre = origin_ + resolution_ * Eigen::Vector2d(x + 0.5, y + 0.5);
+      const double d2 = (centre - point).squaredNorm() / (resolution_ * resolution_);
+      if (d2 > kKernelCells * kKernelCells) continue;
+      float& cell = fine_[static_cast<std::size_t>(y) * width_ + x];
+      cell = std::max(cell, static_cast<float>(std::exp(-0.5 * d2)));
+    }
+  }
+}
+
+namespace {
+
+// out[i] = max of in[i .. i + k - 1] (clipped at the end) along one line of `count` values
+// `stride` apart: the monotonic-queue sliding maximum, O(count) whatever k.
+void slidingMaximum(const float* in, float* out, int count, std::size_t stride, int k,
+                    std::vector<int>& queue) {
+  queue.clear();
+  std::size_t head = 0;
+  // Windows are [i, i + k): walk i from the end, pushing i and dropping indices >= i + k.
+  for (int i = count - 1; i >= 0; --i) {
+    const float value = in[static_cast<std::size_t>(i) * stride];
+    while (queue.size() > head && in[static_cast<std::size_t>(queue.back()) * stride] <= value)
+      queue.pop_back();
+    queue.push_back(i);
+    while (queue[head] >= i + k) ++head;
+    out[static_cast<std::size_t>(i) * stride] = in[static_cast<std::size_t>(queue[head]) * stride];
+  }
+}
+
+}  // namespace
+
+std::vector<float> CorrelationGrid::blockMaximum(int k) const {
+  ENGRAM_CHECK(k >= 1 && k <= coarse_factor_, "CorrelationGrid::blockMaximum: k = ", k,
+               " outside [1, ", coarse_factor_, "]");
+  std::vector<float> rows(fine_.size(), 0.0F), out(fine_.size(), 0.0F);
+  std::vector<int> queue;
+  queue.reserve(static_cast<std::size_t>(std::max(width_, height_)));
+  for (int y = 0; y < height_; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * width_;
+    slidingMaximum(fine_.data() + row, rows.data() + row, width_, 1, k, queue);
+  }
+  for (int x = 0; x < width_; ++x) {
+    slidingMaximum(rows.data() + x, out.data() + x, height_, static_cast<std::size_t>(width_), k,
+                   queue);
+  }
+  return out;
+}
+
+CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,
+                                       const std::vector<Eigen::Vector2d>& to_points,
+                                       const Transform& guess, const CorrelativeOptions& options) {
+  ENGRAM_CHECK(grid.resolution() == options.resolution &&
+                   grid.coarseFactor() == options.coarse_factor,
+               "searchCorrelationGrid: the grid was built with other options");
+  const double r = grid.resolution();
+  const Eigen::Vector2d t_guess = guess.translation().head<2>();
+  const double yaw_guess = std::atan2(guess.linear()(1, 0), guess.linear()(0, 0));
+  double farthest = r;
+  for (const Eigen::Vector2d& point : to_points) farthest = std::max(farthest, point.norm());
+  const double step = std::acos(std::max(-1.0, 1.0 - r * r / (2.0 * farthest * farthest)));
+  const int half_rotations =
+      options.angular_window > 0.0 ? static_cast<int>(std::ceil(options.angular_window / step)) : 0;
+  const int n = static_cast<int>(std::floor(options.linear_window / r));
+  const int side = 2 * n + 1;  // translation steps per axis, u in [0, side) for -n .. n
+  const int f = grid.coarseFactor();
+
+  // Rotations in the order 0, -1, +1, -2, ... (the blocks are then visited by their bound).
+  std::vector<double> yaws;
+  for (int k = 0; k <= half_rotations; ++k) {
+    const double offset = half_rotations > 0 ? k * options.angular_window / half_rotations : 0.0;
+    yaws.push_back(yaw_guess - offset);
+    if (k > 0) yaws.push_back(yaw_guess + offset);
+  }
+  // Cells of each point at each rotation, for the translation -n, -n on both axes.
+  const std::size_t count = to_points.size();
+  std::vector<int> cell_x(yaws.size() * count), cell_y(yaws.size() * count);
+  std::vector<Block> blocks;
+  for (std::size_t k = 0; k < yaws.size(); ++k) {
+    const Eigen::Rotation2Dd rotation(yaws[k]);
+    for (std::size_t p = 0; p < count; ++p) {
+      const Eigen::Vector2d moved =
+          rotation * to_points[p] + t_guess - Eigen::Vector2d::Constant(n * r);
+      cell_x[k * count + p] = grid.cellX(moved.x());
+      cell_y[k * count + p] = grid.cellY(moved.y());
+    }
+    for (int u = 0; u < side; u += f) {
+      for (int v = 0; v < side; v += f) {
+        double bound = 0.0;
+        for (std::size_t p = 0; p < count; ++p)
+          bound += grid.coarse(cell_x[k * count + p] + u, cell_y[k * count + p] + v);
+        blocks.push_back({bound, static_cast<int>(k), u, v});
+      }
+    }
+  }
+  std::stable_sort(blocks.begin(), blocks.end(),
+                   [](const Block& a, const Block& b) { return a.bound > b.bound; });
+
+  double best = -1.0;
+  int best_rotation = 0, best_u = n, best_v = n;
+  for (const Block& block : blocks) {
+    if (block.bound <= best) break;  // no translation of this or any later block does better
+    const std::size_t base = static_cast<std::size_t>(block.rotation) * count;
+    for (int u = block.u; u < std::min(side, block.u + f); ++u) {
+      for (int v = block.v; v < std::min(side, block.v + f); ++v) {
+        double score = 0.0;
+        for (std::size_t p = 0; p < count; ++p)
+          score += grid.fine(cell_x[base + p] + u, cell_y[base + p] + v);
+        if (score > best) {
+          best = score;
+          best_rotation = block.rotation;
+          best_u = u;
+          best_v = v;
+        }
+      }
+    }
+  }
+  CorrelativeMatch match;
+  match.points = count;
+  match.score = std::max(0.0, best) / static_cast<double>(count);
+  const Eigen::Vector2d translation = t_guess + r * Eigen::Vector2d(best_u - n, best_v - n);
+  match.transform = Transform::Identity();
+  match.transform.linear() =
+      Eigen::AngleAxisd(yaws[static_cast<std::size_t>(best_rotation)], Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
+  match.transform.translation() = Eigen::Vector3d(translation.x(), translation.y(), 0.0);
+  return match;
+}
+
+}  // namespace engram::registration

@@ -1,0 +1,72 @@
+// The correlation grid of the correlative scan matcher (Olson, ICRA 2009) and its search, for
+// the matchers that keep one grid for many scans (a submap). Private to the registration.
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "engram/core/transform.hpp"
+#include "engram/registration/correlative_scan_matcher.hpp"
+
+namespace engram::registration {
+
+/// Square cells over a set of points with room around them: the kernel value of each cell's
+/// distance to the nearest point (`fine`: exp(-d^2 / (2 r^2)), 0 beyond 3 cells), and for the
+/// search's bound the maximum of `fine` over the coarse_factor x coarse_factor cells from each
+/// cell up (`coarse`).
+class CorrelationGrid {
+ public:
+  /// Precondition: `points` is not empty.
+  CorrelationGrid(const std::vector<Eigen::Vector2d>& points, const CorrelativeOptions& options);
+  /// The same with `coarse_factor` cells per side of the coarse blocks, which may be larger
+  /// than CorrelativeOptions allows (the branch and bound's coarsest level).
+  CorrelationGrid(const std::vector<Eigen::Vector2d>& points, double resolution,
+                  int coarse_factor);
+
+  int cellX(double x) const {
+    return static_cast<int>(std::floor((x - origin_.x()) / resolution_));
+  }
+  int cellY(double y) const {
+    return static_cast<int>(std::floor((y - origin_.y()) / resolution_));
+  }
+  float fine(int x, int y) const { return at(fine_, x, y); }
+  float coarse(int x, int y) const { return at(coarse_, x, y); }
+  int coarseFactor() const { return coarse_factor_; }
+  double resolution() const { return resolution_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  /// The finest cells, row-major (y * width + x).
+  const std::vector<float>& fineCells() const { return fine_; }
+  /// out(x, y) = max of fine over the cells x .. x + k - 1, y .. y + k - 1 (1 <= k <=
+  /// coarseFactor(): the padding makes 0 outside exact), row-major.
+  std::vector<float> blockMaximum(int k) const;
+
+ private:
+  float at(const std::vector<float>& cells, int x, int y) const {
+    if (x < 0 || y < 0 || x >= width_ || y >= height_) return 0.0F;
+    return cells[static_cast<std::size_t>(y) * width_ + x];
+  }
+  void splat(const Eigen::Vector2d& point);
+
+  double resolution_;
+  int coarse_factor_;
+  Eigen::Vector2d origin_;
+  int width_ = 0;
+  int height_ = 0;
+  std::vector<float> fine_;
+  std::vector<float> coarse_;
+};
+
+/// The finite points within `max_range` of the origin, in double.
+std::vector<Eigen::Vector2d> usablePoints(const std::vector<Eigen::Vector2f>& points,
+                                          double max_range);
+
+/// The best pose T_grid_to of the `to` points (usable, at least 3) on `grid` within the window
+/// of `options` around `guess`; `grid` was built with the same resolution and coarse_factor.
+CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,
+                                       const std::vector<Eigen::Vector2d>& to_points,
+                                       const Transform& guess, const CorrelativeOptions& options);
+
+}  // namespace engram::registration
