@@ -16,7 +16,8 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 out="$1"
 shift
 data="${ENGRAM_DATA_DIR:-$project_root/../shared/data}/laser"
-bin="$project_root/build/examples"
+# ENGRAM_BIN_DIR: the tools to run (default build/examples).
+bin="${ENGRAM_BIN_DIR:-$project_root/build/examples}"
 [ -x "$bin/engram-map" ] || { echo "benchmark-laser.sh: build first ($bin/engram-map)" >&2; exit 2; }
 [ -d "$data" ] || { echo "benchmark-laser.sh: no laser data in $data" >&2; exit 2; }
 mkdir -p "$out"

@@ -55,6 +55,7 @@ target_sources(engram PRIVATE
   registration/correlative_scan_matcher.cpp
   registration/correlation_grid.cpp
   registration/branch_and_bound_matcher.cpp
+  registration/scan_submap.cpp
   registration/scan_odometry.cpp
   registration/point_kd_tree_2d.cpp
   # graph
@@ -94,6 +95,7 @@ target_sources(engram PRIVATE
   rtabmap/place_recognition.cpp
   rtabmap/loop_closure_acceptor.cpp
   rtabmap/scan_matcher.cpp
+  rtabmap/scan_loop_search.cpp
   rtabmap/localization.cpp
   rtabmap/stages.cpp
   rtabmap/rtabmap.cpp)

@@ -86,6 +86,7 @@ Arguments parseArguments(int argc, char** argv) {
   if (std::any_of(arguments.sessions.begin(), arguments.sessions.end(), mapping::isCarmenLog)) {
     base.registration.planar = true;
     base.local_map.proximity_loop_closures = true;
+    base.local_map.scan_loop_closures = true;
   }
   arguments.options = mapping.resolve(base);
   if (arguments.print_options) return arguments;

@@ -118,7 +118,8 @@ void run(const Arguments& arguments) {
   rtabmap.setLocalization(arguments.localization);
   engram_tools::ProgressLine progress(total, !arguments.quiet);
   std::string progress_detail = "WM 0  map 0";
-  std::size_t read = 0, done = 0, loop_closures = 0, proximity = 0, rejected = 0, refined = 0;
+  std::size_t read = 0, done = 0, loop_closures = 0, proximity = 0, scan_loops = 0, rejected = 0,
+              refined = 0;
   double process_ms = 0.0;
   std::vector<FramePlacement> placements;
   double max_ms = 0.0;
@@ -163,6 +164,7 @@ void run(const Arguments& arguments) {
       }
       loop_closures += result.loop_closure_id != engram::kInvalidNodeId;
       proximity += result.proximity_loop_closures.size();
+      scan_loops += result.scan_loop_closures.size();
       refined += result.odometry_refined;
       rejected += result.rejected_loop_closure_id != engram::kInvalidNodeId;
       max_ms = std::max(max_ms, result.times.total_ms);
@@ -185,6 +187,8 @@ void run(const Arguments& arguments) {
                 laser.tracked());
   if (!arguments.localization && arguments.options.local_map.proximity_loop_closures)
     std::printf(", %zu proximity loop closures", proximity);
+  if (!arguments.localization && arguments.options.local_map.scan_loop_closures)
+    std::printf(", %zu scan loop closures", scan_loops);
   if (!arguments.localization && arguments.options.local_map.icp_odometry_refinement)
     std::printf(", %zu odometry links refined by ICP", refined);
   std::printf("\n");

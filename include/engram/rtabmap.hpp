@@ -104,6 +104,9 @@ struct ProcessResult {
   /// The nodes that proximity loop closures (LocalMapOptions) linked to the frame's node; their
   /// links are also in `loop_closures`.
   std::vector<NodeId> proximity_loop_closures;
+  /// The nodes that scan loop closures (LocalMapOptions::scan_loop_closures) linked to the
+  /// frame's node; their links are also in `loop_closures`.
+  std::vector<NodeId> scan_loop_closures;
   /// The frame's neighbour link is the ICP of the two scans, not the odometry
   /// (LocalMapOptions::icp_odometry_refinement).
   bool odometry_refined = false;

@@ -24,6 +24,18 @@ std::optional<std::string> LocalMapOptions::validate() const {
     return optionViolation("LocalMapOptions::proximity_max_candidates", proximity_max_candidates,
                            ">= 1");
   }
+  if (!(scan_loop_window_per_metre > 0.0) || !std::isfinite(scan_loop_window_per_metre)) {
+    return optionViolation("LocalMapOptions::scan_loop_window_per_metre",
+                           scan_loop_window_per_metre, "> 0, finite");
+  }
+  if (!(scan_loop_max_window > 0.0) || !std::isfinite(scan_loop_max_window)) {
+    return optionViolation("LocalMapOptions::scan_loop_max_window", scan_loop_max_window,
+                           "> 0, finite");
+  }
+  if (!(scan_loop_min_score > 0.0 && scan_loop_min_score <= 1.0)) {
+    return optionViolation("LocalMapOptions::scan_loop_min_score", scan_loop_min_score,
+                           "in (0, 1]");
+  }
   return std::nullopt;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -32,5 +33,28 @@ struct PlacedNode {
 std::vector<NodeId> proximityCandidates(const std::map<NodeId, PlacedNode>& nodes, NodeId node,
                                         const std::set<NodeId>& excluded,
                                         const LocalMapOptions& options);
+
+/// A node of the local map to search the new node's scan on, and the window (half-widths,
+/// metres on x and y, radians in yaw) around their relative pose in the local map.
+struct ScanLoopCandidate {
+  NodeId id = kInvalidNodeId;
+  double linear_window = 0.0;
+  double angular_window = 0.0;
+};
+
+/// The scan loop-closure candidate of `node` in its local map (LocalMapOptions::
+/// scan_loop_closures): among the nodes outside its current pass (as proximityCandidates) and
+/// `excluded`, the one that can be nearest: the window of each grows with the trajectory
+/// between the two (scan_loop_window_per_metre times the path along the session, from
+/// `min_linear_window` / `min_angular_window` up to scan_loop_max_window / pi; a node of
+/// another joined session, whose path is not known, gets the largest), and a node qualifies when
+/// its distance is within proximity_radius plus its window and its heading within
+/// proximity_max_angle plus its angular window; the smallest distance less window wins, then
+/// the nearest. Absent when none qualifies.
+std::optional<ScanLoopCandidate> scanLoopCandidate(const std::map<NodeId, PlacedNode>& nodes,
+                                                   NodeId node, const std::set<NodeId>& excluded,
+                                                   const LocalMapOptions& options,
+                                                   double min_linear_window,
+                                                   double min_angular_window);
 
 }  // namespace engram

@@ -80,10 +80,26 @@ BranchAndBoundMatcher::BranchAndBoundMatcher(const std::vector<Eigen::Vector2f>&
                     " points within max_range, violated: at least 3");
   }
   const int coarsest = 1 << (options.depth - 1);
-  impl_->grid.emplace(usable, options.resolution, coarsest);
+  impl_->grid.emplace(usable, options.resolution, coarsest, /*with_coarse=*/false);
+  // Level h from level h - 1: a block of 2^h cells is four blocks of 2^(h-1), so one pass of
+  // four lookups per cell (out of the grid is 0: the padding covers the coarsest block).
+  const int width = impl_->grid->width(), height_cells = impl_->grid->height();
   impl_->levels.push_back(impl_->grid->fineCells());
-  for (int height = 1; height < options.depth; ++height)
-    impl_->levels.push_back(impl_->grid->blockMaximum(1 << height));
+  for (int height = 1; height < options.depth; ++height) {
+    const std::vector<float>& finer = impl_->levels.back();
+    const int shift = 1 << (height - 1);
+    std::vector<float> level(finer.size(), 0.0F);
+    const auto at = [&](int x, int y) {
+      return x < width && y < height_cells ? finer[static_cast<std::size_t>(y) * width + x] : 0.0F;
+    };
+    for (int y = 0; y < height_cells; ++y) {
+      for (int x = 0; x < width; ++x) {
+        level[static_cast<std::size_t>(y) * width + x] = std::max(
+            std::max(at(x, y), at(x + shift, y)), std::max(at(x, y + shift), at(x + shift, y + shift)));
+      }
+    }
+    impl_->levels.push_back(std::move(level));
+  }
 }
 
 BranchAndBoundMatcher::~BranchAndBoundMatcher() = default;

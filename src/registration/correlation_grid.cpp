@@ -38,7 +38,7 @@ CorrelationGrid::CorrelationGrid(const std::vector<Eigen::Vector2d>& points,
     : CorrelationGrid(points, options.resolution, options.coarse_factor) {}
 
 CorrelationGrid::CorrelationGrid(const std::vector<Eigen::Vector2d>& points, double resolution,
-                                 int coarse_factor)
+                                 int coarse_factor, bool with_coarse)
     : resolution_(resolution), coarse_factor_(coarse_factor) {
   ENGRAM_CHECK(!points.empty(), "CorrelationGrid: no points");
   ENGRAM_CHECK(coarse_factor >= 1, "CorrelationGrid: coarse_factor ", coarse_factor, " < 1");
@@ -55,7 +55,7 @@ CorrelationGrid::CorrelationGrid(const std::vector<Eigen::Vector2d>& points, dou
   height_ = static_cast<int>(std::ceil((high.y() - low.y()) / resolution_)) + 2 * pad + 1;
   fine_.assign(static_cast<std::size_t>(width_) * height_, 0.0F);
   for (const Eigen::Vector2d& point : points) splat(point);
-  coarse_ = blockMaximum(coarse_factor);
+  if (with_coarse) coarse_ = blockMaximum(coarse_factor);
 }
 
 void CorrelationGrid::splat(const Eigen::Vector2d& point) {

@@ -21,9 +21,10 @@ class CorrelationGrid {
   /// Precondition: `points` is not empty.
   CorrelationGrid(const std::vector<Eigen::Vector2d>& points, const CorrelativeOptions& options);
   /// The same with `coarse_factor` cells per side of the coarse blocks, which may be larger
-  /// than CorrelativeOptions allows (the branch and bound's coarsest level).
+  /// than CorrelativeOptions allows (the branch and bound's coarsest level); without
+  /// `with_coarse` only the padding is made for them (coarse() is then 0 everywhere).
   CorrelationGrid(const std::vector<Eigen::Vector2d>& points, double resolution,
-                  int coarse_factor);
+                  int coarse_factor, bool with_coarse = true);
 
   int cellX(double x) const {
     return static_cast<int>(std::floor((x - origin_.x()) / resolution_));
@@ -32,7 +33,7 @@ class CorrelationGrid {
     return static_cast<int>(std::floor((y - origin_.y()) / resolution_));
   }
   float fine(int x, int y) const { return at(fine_, x, y); }
-  float coarse(int x, int y) const { return at(coarse_, x, y); }
+  float coarse(int x, int y) const { return coarse_.empty() ? 0.0F : at(coarse_, x, y); }
   int coarseFactor() const { return coarse_factor_; }
   double resolution() const { return resolution_; }
   int width() const { return width_; }

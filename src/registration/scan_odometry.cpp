@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
-#include <map>
 #include <utility>
 #include <vector>
 
@@ -12,6 +11,8 @@
 #include "engram/core/check.hpp"
 #include "engram/core/errors.hpp"
 #include "engram/core/options.hpp"
+#include "engram/registration/branch_and_bound_matcher.hpp"
+#include "engram/registration/scan_submap.hpp"
 #include "correlation_grid.hpp"
 #include "scan_points.hpp"
 
@@ -22,6 +23,7 @@ namespace {
 // poses of the last half second, and only over at least 50 ms.
 constexpr double kVelocityWindow = 0.5;
 constexpr double kMinimumVelocityBaseline = 0.05;
+constexpr double kMaxPredictionInterval = 1.0;
 
 // A still robot's odometry still errs by the encoders' resolution: a floor that keeps the
 // covariance invertible (1 mm, 1 mrad, the plane constraint's).
@@ -100,6 +102,16 @@ std::optional<std::string> ScanOdometryOptions::validate() const {
     return optionViolation("ScanOdometryOptions::consistency_gate", consistency_gate,
                            "> 0, finite");
   }
+  if (!(min_match_score > 0.0 && min_match_score <= 1.0))
+    return optionViolation("ScanOdometryOptions::min_match_score", min_match_score, "in (0, 1]");
+  if (!(recovery_linear_window >= 0.0) || !std::isfinite(recovery_linear_window)) {
+    return optionViolation("ScanOdometryOptions::recovery_linear_window", recovery_linear_window,
+                           ">= 0, finite");
+  }
+  if (!(recovery_angular_window >= 0.0) || !(recovery_angular_window <= 3.14159265358979323846)) {
+    return optionViolation("ScanOdometryOptions::recovery_angular_window",
+                           recovery_angular_window, "in [0, pi]");
+  }
   if (submap_keyframes < 1)
     return optionViolation("ScanOdometryOptions::submap_keyframes", submap_keyframes, ">= 1");
   if (auto error = search.validate()) return error;
@@ -107,12 +119,6 @@ std::optional<std::string> ScanOdometryOptions::validate() const {
 }
 
 namespace {
-
-// A keyframe of the submap: its odometry pose and its returns in its robot frame.
-struct SubmapKeyframe {
-  Transform pose;
-  std::vector<Eigen::Vector2f> points;
-};
 
 Transform planarTransform(double x, double y, double yaw) {
   Transform transform = Transform::Identity();
@@ -125,12 +131,13 @@ Transform planarTransform(double x, double y, double yaw) {
 
 struct ScanOdometry::Impl {
   ScanOdometryOptions options;
-  std::deque<SubmapKeyframe> keyframes;              // oldest first; empty before the first scan
+  std::deque<PlacedScan> keyframes;              // oldest first; empty before the first scan
   bool keyframe_usable = false;                      // enough returns to register anything against
   Transform keyframe_wheel = Transform::Identity();  // the wheel odometry at the newest keyframe
   // The submap in the newest keyframe's frame: its points and their correlation grid.
   std::vector<Eigen::Vector2f> submap_points;
   std::optional<CorrelationGrid> submap_grid;
+  std::optional<BranchAndBoundMatcher> recovery;  // scans only, built when first needed
   // Scans only: the last scan's pose and stamp, the registered poses of the last
   // kVelocityWindow seconds (oldest first), and the velocity they give (x, y, yaw per second,
   // in the last scan's frame).
@@ -156,7 +163,7 @@ struct ScanOdometry::Impl {
   const Transform& keyframePose() const { return keyframes.back().pose; }
 
   void addKeyframe(const LaserScan& scan, const Transform& pose, const Transform& wheel) {
-    SubmapKeyframe keyframe{pose, robotFramePoints(scan, "scan")};
+    PlacedScan keyframe{pose, robotFramePoints(scan, "scan")};
     keyframe_usable = keyframe.points.size() >= 3;
     keyframe_wheel = wheel;
     keyframes.push_back(std::move(keyframe));
@@ -165,45 +172,27 @@ struct ScanOdometry::Impl {
     rebuildSubmap();
   }
 
-  // The keyframes' points in the newest one's frame, one per cell of the search grid (their
-  // mean): a submap is a map of the walls, not a stack of scans, and ICP's correspondence
-  // ratio (over max(|from|, |to|)) then compares a scan with about one scan's worth of map.
-  // A submap of one keyframe is its scan as it is.
+  // The keyframes' points in the newest one's frame, one per cell of the search grid
+  // (mergeScans); a submap of one keyframe is its scan as it is.
   void rebuildSubmap() {
     submap_points = keyframes.back().points;
     if (keyframes.size() > 1) mergeKeyframes();
     submap_grid.reset();
+    recovery.reset();
     const std::vector<Eigen::Vector2d> usable =
         usablePoints(submap_points, options.search.max_range);
     if (usable.size() >= 3) submap_grid.emplace(usable, options.search);
   }
 
   void mergeKeyframes() {
-    const Transform to_newest = keyframes.back().pose.inverse();
-    const double cell = options.search.resolution;
-    std::map<std::pair<long, long>, std::pair<Eigen::Vector2d, int>> cells;
-    for (const SubmapKeyframe& old : keyframes) {
-      const Transform relative = to_newest * old.pose;
-      const Eigen::Matrix2d rotation = relative.linear().topLeftCorner<2, 2>();
-      const Eigen::Vector2d translation = relative.translation().head<2>();
-      for (const Eigen::Vector2f& point : old.points) {
-        const Eigen::Vector2d placed = rotation * point.cast<double>() + translation;
-        auto& [sum, count] = cells[{static_cast<long>(std::floor(placed.x() / cell)),
-                                    static_cast<long>(std::floor(placed.y() / cell))}];
-        if (count == 0) sum.setZero();
-        sum += placed;
-        ++count;
-      }
-    }
-    submap_points.clear();
-    for (const auto& [key, sum_count] : cells) {
-      submap_points.push_back((sum_count.first / sum_count.second).cast<float>());
-    }
+    submap_points = mergeScans({keyframes.begin(), keyframes.end()}, keyframes.back().pose,
+                               options.search.resolution);
   }
 
   // The scan's registration against the submap, from `guess` (T_keyframe_scan).
   RegistrationResult registerToSubmap(const std::vector<Eigen::Vector2f>& points,
-                                      const Transform& guess) const {
+                                      const Transform& guess,
+                                      std::optional<CorrelativeMatch>* found = nullptr) const {
     const std::vector<Eigen::Vector2d> usable = usablePoints(points, options.search.max_range);
     if (!submap_grid || usable.size() < 3) {
       RegistrationResult result;
@@ -214,7 +203,54 @@ struct ScanOdometry::Impl {
     }
     const CorrelativeMatch match =
         searchCorrelationGrid(*submap_grid, usable, guess, options.search);
-    return registerScans2d(submap_points, points, match.transform, options.icp);
+    if (found != nullptr) *found = match;
+    return registerCropped(points, match.transform);
+  }
+
+  // Scans only, when the search around the prediction did not find the scan: the branch and
+  // bound over the recovery window (its matcher built once per submap, when first needed).
+  RegistrationResult recoverOnSubmap(const std::vector<Eigen::Vector2f>& points,
+                                     const Transform& guess) {
+    RegistrationResult result;
+    result.status = RegistrationStatus::kTooFewCorrespondences;
+    result.message = "recovery search: no pose within the recovery window explains "
+                     "min_correspondence_ratio of the scan";
+    if (!submap_grid) return result;
+    if (!recovery) {
+      BranchAndBoundOptions search;
+      // At twice the cell of the correlative search: a quarter of the cells and half the
+      // rotations, and its pose only starts ICP (whose basin is wider than a cell).
+      search.resolution = 2.0 * options.search.resolution;
+      search.max_range = options.search.max_range;
+      // The best pose of the window, however little of the scan it explains beyond ICP's own
+      // bar (min_correspondence_ratio): ICP then accepts or rejects it.
+      search.min_score = std::max(options.icp.min_correspondence_ratio, 1e-3);
+      recovery.emplace(submap_points, search);
+    }
+    const std::optional<CorrelativeMatch> match = recovery->match(
+        points, guess, options.recovery_linear_window, options.recovery_angular_window);
+    if (!match) return result;
+    return registerCropped(points, match->transform);
+  }
+
+  // ICP of the scan on the part of the submap it sees from `guess` (cropToScan: within the
+  // search window's reach of its points).
+  RegistrationResult registerCropped(const std::vector<Eigen::Vector2f>& points,
+                                     const Transform& guess) const {
+    const double reach = std::max(options.search.linear_window, options.search.resolution);
+    return registerScans2d(cropToScan(submap_points, points, guess, reach), points, guess,
+                           options.icp);
+  }
+
+  // Whether `found` lies within a step of the correlative search window's edge around `guess`.
+  bool onWindowEdge(const Transform& guess, const Transform& found) const {
+    const Eigen::Vector3d offset = planarDifference(guess, found);
+    const double r = options.search.resolution;
+    const double linear = options.search.linear_window - r;
+    // The rotation step is at most one cell at the farthest point, and at least at max_range.
+    const double angular = options.search.angular_window - r / options.search.max_range;
+    return std::abs(offset.x()) >= linear || std::abs(offset.y()) >= linear ||
+           std::abs(offset.z()) >= angular;
   }
 
   // The keyframe rule of ScanOdometryPose::keyframe, for a scan at `motion` from the newest
@@ -248,6 +284,7 @@ void ScanOdometry::reset() {
   impl_->keyframes.clear();
   impl_->submap_points.clear();
   impl_->submap_grid.reset();
+  impl_->recovery.reset();
   impl_->recent.clear();
   impl_->velocity.setZero();
 }
@@ -324,13 +361,26 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
     result.keyframe = true;
     return result;
   }
-  const double dt = std::max(0.0, stamp - odometry.last_stamp);
+  // A gap longer than kMaxPredictionInterval (or a clock that runs backwards) says nothing
+  // of the motion: the prediction is then the last pose, and the recovery window must hold it.
+  const double elapsed = stamp - odometry.last_stamp;
+  const double dt = elapsed > 0.0 && elapsed <= kMaxPredictionInterval ? elapsed : 0.0;
   const Eigen::Vector3d step = odometry.velocity * dt;
   const Transform predicted = odometry.last_pose * planarTransform(step.x(), step.y(), step.z());
   Transform motion = odometry.keyframePose().inverse() * predicted;
   result.covariance = wheelCovariance(motion);
   const std::vector<Eigen::Vector2f> points = robotFramePoints(scan, "scan");
-  const RegistrationResult registration = odometry.registerToSubmap(points, motion);
+  std::optional<CorrelativeMatch> match;
+  RegistrationResult registration = odometry.registerToSubmap(points, motion, &match);
+  // The wider search when the narrow one may have missed the scan: no motion known (no clock,
+  // a gap), a poor match, or a best pose on the window's edge (the optimum may lie beyond).
+  const bool blind = dt == 0.0;
+  const bool poor = !registration.accepted() || !match ||
+                    match->score < odometry.options.min_match_score;
+  if (blind || poor || (match && odometry.onWindowEdge(motion, match->transform))) {
+    RegistrationResult recovered = odometry.recoverOnSubmap(points, motion);
+    if (recovered.accepted() || !registration.accepted()) registration = std::move(recovered);
+  }
   if (registration.accepted()) {
     motion = registration.transform;
     result.covariance = registration.information.inverse();

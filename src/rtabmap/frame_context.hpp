@@ -57,6 +57,7 @@ struct FrameContext {
   std::vector<Link> loop_closures;
   std::vector<Link> retracted_loop_closures;
   std::vector<NodeId> proximity_loop_closures;
+  std::vector<NodeId> scan_loop_closures;
   std::optional<Transform> pose;
   Transform map_to_odometry = Transform::Identity();
   // retrieveFromLongTermMemory, transferToLongTermMemory

@@ -523,6 +523,15 @@ std::vector<OptionEntry> localMapEntries() {
                     "... and within this heading difference, radians (> 0; pi/4)"),
       ENGRAM_OPTION(local_map, proximity_max_candidates, "1",
                     "Proximity registrations per frame, nearest pass first (>= 1)"),
+      ENGRAM_OPTION(local_map, scan_loop_closures, "false",
+                    "Search each new node's scan by branch and bound over the submaps of a WM "
+                    "node of its map and of another map (loops beyond proximity, joins)"),
+      ENGRAM_OPTION(local_map, scan_loop_window_per_metre, "0.1",
+                    "... within a window growing by this per metre of path (m and rad, > 0)"),
+      ENGRAM_OPTION(local_map, scan_loop_max_window, "5",
+                    "... up to this, metres (> 0; another map's: this, every heading)"),
+      ENGRAM_OPTION(local_map, scan_loop_min_score, "0.6",
+                    "... accepting a match that explains this share of the scan ((0, 1])"),
       ENGRAM_OPTION(local_map, icp_odometry_refinement, "false",
                     "Refine each neighbour link by the registration of the two nodes' "
                     "scans, started from it (kept when ICP fails)"),

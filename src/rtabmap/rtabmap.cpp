@@ -48,7 +48,8 @@ Rtabmap::Impl::Impl(const RtabmapOptions& opts, std::unique_ptr<storage::Storage
       optimizer(std::make_unique<graph::PoseGraphOptimizer>(opts.graph)),
       recognition(opts.bayes, opts.loop, opts.registration),
       loop_closures(memory, opts.local_map, opts.registration.planar),
-      scan_matcher(*storage, opts.registration, opts.local_map) {
+      scan_matcher(*storage, opts.registration, opts.local_map),
+      scan_loops(opts.registration, opts.local_map) {
   if (!memory.resumed()) return;
   // A reopened map continues the posterior of its last frame (notes section 7).
   const std::vector<storage::FrameStatistics> statistics = storage->statistics();

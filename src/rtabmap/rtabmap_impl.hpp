@@ -12,6 +12,7 @@
 #include "localization.hpp"
 #include "loop_closure_acceptor.hpp"
 #include "place_recognition.hpp"
+#include "scan_loop_search.hpp"
 #include "scan_matcher.hpp"
 
 namespace engram {
@@ -29,6 +30,8 @@ struct Rtabmap::Impl {
   void verifyLoopClosure(FrameContext& frame) const;
   void optimizeLocalMap(FrameContext& frame);
   void detectProximityLoopClosures(FrameContext& frame);
+  bool acceptScanLoopClosure(FrameContext& frame, const Link& link,
+                             std::vector<NodeId>& accepted);
   void retrieveFromLongTermMemory(FrameContext& frame);
   void transferToLongTermMemory(FrameContext& frame, double frame_time_ms);
   void saveFrame(FrameContext& frame, double frame_time_ms);
@@ -46,6 +49,7 @@ struct Rtabmap::Impl {
   PlaceRecognition recognition;
   LoopClosureAcceptor loop_closures;
   ScanMatcher scan_matcher;
+  ScanLoopSearch scan_loops;
   Localizer localizer;
   std::size_t frames_processed = 0;
   std::int64_t frame_index = 0;  // over the whole database, for the statistics

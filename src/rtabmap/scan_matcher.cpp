@@ -13,7 +13,9 @@ ScanMatcher::ScanMatcher(const storage::Storage& storage,
     : storage_(storage), registration_(registration), options_(options) {}
 
 void ScanMatcher::remember(NodeId id, const LaserScan& scan) {
-  if (options_.icp_odometry_refinement || options_.proximity_loop_closures) scans_[id] = scan;
+  if (options_.icp_odometry_refinement || options_.proximity_loop_closures ||
+      options_.scan_loop_closures)
+    scans_[id] = scan;
 }
 
 void ScanMatcher::forget(const std::vector<NodeId>& ids) {

@@ -38,8 +38,11 @@ class ScanMatcher {
   std::optional<Link> registerProximity(NodeId node, const LaserScan& scan, NodeId candidate,
                                         const Transform& guess);
 
- private:
+  /// The scan of node `id`: the frame's own while in RAM, else loaded from the storage once
+  /// (empty when the node has none).
   const LaserScan& scanOf(NodeId id);
+
+ private:
 
   const storage::Storage& storage_;
   registration::RegistrationOptions registration_;

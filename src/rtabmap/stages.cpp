@@ -164,33 +164,52 @@ void Rtabmap::Impl::optimizeLocalMap(FrameContext& frame) {
   frame.times.optimization_ms = stopwatch.elapsedMs();
 }
 
+// A loop closure found by scan matching, through the one acceptor; when accepted, the node
+// `candidate` is listed in `accepted` and the frame's pose corrected.
+bool Rtabmap::Impl::acceptScanLoopClosure(FrameContext& frame, const Link& link,
+                                          std::vector<NodeId>& accepted) {
+  const LoopClosureDecision decision = loop_closures.place(link.from, link, *optimizer);
+  frame.retracted_loop_closures.insert(frame.retracted_loop_closures.end(),
+                                       decision.retracted.begin(), decision.retracted.end());
+  if (!decision.accepted) return false;
+  frame.loop_closures.insert(frame.loop_closures.end(), decision.added.begin(),
+                             decision.added.end());
+  accepted.push_back(link.to);
+  applyCorrection(frame, loop_closures, decision);
+  return true;
+}
+
 // Notes section 5, proximity by space: the new node's scan against the nearest node of each
 // other pass through the place, started from their poses in the local map; a registration
-// that converges is a loop closure, checked by the local map as the global ones.
+// that converges is a loop closure, checked by the local map as the global ones. Then the scan
+// loop closures (LocalMapOptions::scan_loop_closures): the loops beyond the proximity
+// search's window in the local map (not when proximity closed one this frame), and other maps.
 void Rtabmap::Impl::detectProximityLoopClosures(FrameContext& frame) {
   const Stopwatch stopwatch;
   const NodeId node = frame.update.node_id;
-  if (options.local_map.proximity_loop_closures && !frame.update.merged &&
-      !frame.data.scan.empty() && frame.pose) {
+  const bool scan_node = !frame.update.merged && !frame.data.scan.empty() && frame.pose;
+  const auto linkedNodes = [&] {
     std::set<NodeId> linked;
     for (const auto& [other, link] : memory.node(node)->links) linked.insert(other);
-    for (const NodeId candidate :
-         proximityCandidates(loop_closures.placedNodes(node), node, linked, options.local_map)) {
+    return linked;
+  };
+  if (options.local_map.proximity_loop_closures && scan_node) {
+    for (const NodeId candidate : proximityCandidates(loop_closures.placedNodes(node), node,
+                                                      linkedNodes(), options.local_map)) {
       // The poses may have moved with a loop closure of this frame: read them again.
       const Transform guess =
           loop_closures.poses().at(node).inverse() * loop_closures.poses().at(candidate);
       const std::optional<Link> link =
           scan_matcher.registerProximity(node, frame.data.scan, candidate, guess);
-      if (!link) continue;
-      const LoopClosureDecision decision = loop_closures.place(node, *link, *optimizer);
-      frame.retracted_loop_closures.insert(frame.retracted_loop_closures.end(),
-                                           decision.retracted.begin(), decision.retracted.end());
-      if (!decision.accepted) continue;
-      frame.loop_closures.insert(frame.loop_closures.end(), decision.added.begin(),
-                                 decision.added.end());
-      frame.proximity_loop_closures.push_back(candidate);
-      applyCorrection(frame, loop_closures, decision);
+      if (link) acceptScanLoopClosure(frame, *link, frame.proximity_loop_closures);
     }
+  }
+  if (options.local_map.scan_loop_closures && scan_node) {
+    for (const Link& link :
+         scan_loops.search(memory, scan_matcher, node, frame.data.scan,
+                           loop_closures.placedNodes(node), linkedNodes(),
+                           frame.proximity_loop_closures.empty()))
+      acceptScanLoopClosure(frame, link, frame.scan_loop_closures);
   }
   frame.times.proximity_ms = stopwatch.elapsedMs();
 }
@@ -208,6 +227,7 @@ void Rtabmap::Impl::transferToLongTermMemory(FrameContext& frame, double frame_t
   const Stopwatch stopwatch;
   frame.transferred = memory.transfer(frame_time_ms);
   scan_matcher.forget(frame.transferred);
+  scan_loops.forget(frame.transferred);
   frame.times.transfer_ms = stopwatch.elapsedMs();
 }
 
@@ -274,6 +294,7 @@ ProcessResult Rtabmap::Impl::finishFrame(FrameContext& frame, double frame_time_
   result.loop_closures = std::move(frame.loop_closures);
   result.retracted_loop_closures = std::move(frame.retracted_loop_closures);
   result.proximity_loop_closures = std::move(frame.proximity_loop_closures);
+  result.scan_loop_closures = std::move(frame.scan_loop_closures);
   result.odometry_refined = frame.odometry_refined;
   result.times = frame.times;
   result.times.total_ms = frame_time_ms;

@@ -106,6 +106,17 @@ TEST(ScanOdometryOptions, ValidateNamesTheViolatedField) {
     options.consistency_gate = value;
     expectNamed(options, "ScanOdometryOptions::consistency_gate");
   }
+  for (const double value : {0.0, 1.5, nan}) {
+    ScanOdometryOptions options;
+    options.min_match_score = value;
+    expectNamed(options, "ScanOdometryOptions::min_match_score");
+    options = ScanOdometryOptions();
+    options.recovery_angular_window = value == 0.0 ? -1.0 : 4.0;
+    expectNamed(options, "ScanOdometryOptions::recovery_angular_window");
+    options = ScanOdometryOptions();
+    options.recovery_linear_window = value == 0.0 ? -1.0 : nan;
+    expectNamed(options, "ScanOdometryOptions::recovery_linear_window");
+  }
   for (const int value : {0, -3}) {
     ScanOdometryOptions options;
     options.submap_keyframes = value;
@@ -243,6 +254,37 @@ TEST(ScanOdometry, ScansOnlyTrackThePathFromAConstantVelocityPrediction) {
   EXPECT_LT(rotationAngle(run.end_error), 1.0 * kDegree);
   EXPECT_LT(run.worst, 0.05);
   EXPECT_GE(run.keyframes, 15U);
+}
+
+TEST(ScanOdometry, ScansOnlyRecoverScansMetresApartWithoutAClock) {
+  // Every 9th pose of the path (0.9 m apart, up to 40 degrees in the turn), all stamped 0: no
+  // velocity, a prediction that is the last pose, as in the benchmark's corrected logs.
+  const std::vector<Transform> truth = path(0.1);
+  ScanOdometry odometry;
+  Transform end_error = Transform::Identity();
+  std::size_t tracked = 0, registered = 0;
+  for (std::size_t k = 0; k < truth.size(); k += 9) {
+    const ScanOdometryPose pose =
+        odometry.track(laserScan(truth[k], static_cast<std::uint32_t>(k + 1)), 0.0);
+    end_error = (truth.front().inverse() * truth[k]).inverse() * pose.pose;
+    registered += pose.registered;
+    ++tracked;
+  }
+  std::printf("[          ] %zu scans, %zu registered; end error %.4f m %.3f deg\n", tracked,
+              registered, end_error.translation().norm(), rotationAngle(end_error) / kDegree);
+  EXPECT_EQ(registered, tracked - 1);
+  EXPECT_LT(end_error.translation().norm(), 0.05);
+  EXPECT_LT(rotationAngle(end_error), 1.0 * kDegree);
+  // With the search window alone (no recovery) the scans are lost.
+  ScanOdometryOptions no_recovery;
+  no_recovery.recovery_linear_window = 0.0;
+  no_recovery.recovery_angular_window = 0.0;
+  ScanOdometry lost(no_recovery);
+  std::size_t lost_registered = 0;
+  for (std::size_t k = 0; k < truth.size(); k += 9)
+    lost_registered +=
+        lost.track(laserScan(truth[k], static_cast<std::uint32_t>(k + 1)), 0.0).registered;
+  EXPECT_LT(lost_registered, registered);
 }
 
 TEST(ScanOdometry, TheSubmapDriftsLessThanTheLastKeyframeAlone) {

@@ -14,7 +14,8 @@ namespace engram {
 /// What produced a link (algorithm notes section 1).
 enum class LinkKind {
   kNeighbor,              ///< Odometry between consecutive nodes of one session.
-  kGlobalLoopClosure,     ///< Appearance-based loop closure from the Bayes filter.
+  kGlobalLoopClosure,     ///< Loop closure by place recognition: the Bayes filter's appearance
+                          ///< hypothesis, or the scan search over WM (not near the pose).
   kProximityLoopClosure,  ///< Local loop closure by scan matching near the current pose.
   kMerged,                ///< Trace of a node merged into another by rehearsal.
 };

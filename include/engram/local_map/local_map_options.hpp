@@ -44,6 +44,28 @@ struct ENGRAM_EXPORT LocalMapOptions {
   /// links it already. Other sessions are left out too: their relative pose comes from the
   /// loop closures that joined them, which a larger consensus may still undo.
   int proximity_max_candidates = 1;
+  /// Scan loop closures (Hess et al., ICRA 2016): loops that the odometry has drifted too far
+  /// from for the proximity search (metres, tens of degrees) or that join another session. For
+  /// each new node with a scan, the nearest WM node of its local map outside the current pass,
+  /// and the WM node of another (not joined) map whose scan's range histogram is nearest, are
+  /// searched by branch and bound (registration::BranchAndBoundMatcher) over the submap of the
+  /// candidate and its neighbours, within a window that grows with the path between the two
+  /// nodes (every heading for another map), then refined by ICP. A match that explains at
+  /// least scan_loop_min_score of the scan becomes a kGlobalLoopClosure, through the same
+  /// graph check and session-join consensus as a visual one. Only WM is searched, so the memory
+  /// management still bounds the time. Needs scans and odometry; default false.
+  bool scan_loop_closures = false;
+  /// The window's half-width grows by this much per metre of trajectory between the two
+  /// nodes, on x and y in metres and in yaw in radians (> 0; default 0.1: the wheel odometry's
+  /// error model, GMapping's srr and str), from the proximity search's window ...
+  double scan_loop_window_per_metre = 0.1;
+  /// ... up to this, metres (> 0; default 5); another map's candidate is searched over this
+  /// window around it, at every heading.
+  double scan_loop_max_window = 5.0;
+  /// The share of the scan a match must explain (the mean kernel value of its points on the
+  /// submap, (0, 1]; default 0.6, Cartographer's global_localization_min_score).
+  double scan_loop_min_score = 0.6;
+
   /// Refine the odometry of each neighbour link by the registration of the two nodes' scans
   /// (correlative search, then ICP: registration.correlative, registration.icp), started from
   /// the odometry (RTAB-Map's RGBD/NeighborLinkRefining): wheel odometry drifts within metres,

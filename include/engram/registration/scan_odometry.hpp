@@ -49,6 +49,19 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   /// the scans of the last metres agree with each other, and the error grows only as the
   /// submap moves on. 1: the last keyframe alone.
   int submap_keyframes = 10;
+  /// Scans only: a scan whose search around the prediction explains less than this share of
+  /// it (the correlative match's score), whose best pose lies on the search window's edge,
+  /// whose ICP fails, or that has no prediction (no clock, a gap over 1 s) is searched again by
+  /// branch and bound over the recovery window, for its best pose there, which ICP then
+  /// accepts or not ((0, 1]; default 0.6, as LocalMapOptions::scan_loop_min_score). Without
+  /// wheels nothing bounds the motion between two scans: a handheld turn, a clock that stamps
+  /// scans alike, or a log subsampled to about a metre and tens of degrees between scans (the
+  /// benchmark's corrected logs).
+  double min_match_score = 0.6;
+  /// The recovery window around the prediction, metres on x and y (>= 0; default 2) ...
+  double recovery_linear_window = 2.0;
+  /// ... and radians ([0, pi]; default pi / 2).
+  double recovery_angular_window = 1.5707963267948966;
   CorrelativeOptions search;
   IcpOptions icp;
 

@@ -1,0 +1,157 @@
+#include "scan_loop_search.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "engram/registration/branch_and_bound_matcher.hpp"
+#include "engram/registration/icp.hpp"
+#include "engram/registration/scan_submap.hpp"
+
+namespace engram {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// The submap of a candidate: its scan and those of its neighbours up to this many links away
+// on each side (about 2 m of trajectory at engram-map's 0.5 m keyframes).
+constexpr int kSubmapHops = 2;
+
+std::vector<Eigen::Vector2f> robotPoints(const LaserScan& scan) {
+  std::vector<Eigen::Vector2f> points;
+  for (const Eigen::Vector3d& point : scan.toRobotFrame())
+    points.push_back(point.head<2>().cast<float>());
+  return points;
+}
+
+}  // namespace
+
+ScanLoopSearch::ScanLoopSearch(const registration::RegistrationOptions& registration,
+                               const LocalMapOptions& options)
+    : registration_(registration), options_(options) {}
+
+void ScanLoopSearch::forget(const std::vector<NodeId>& ids) {
+  for (const NodeId id : ids) descriptors_.erase(id);
+}
+
+// The histogram of the scan's ranges in 1 m bins, normalised: a place seen from about the same
+// spot reads about the same distances, whatever the heading (for a full turn of beams).
+const ScanLoopSearch::Descriptor& ScanLoopSearch::descriptorOf(NodeId id, ScanMatcher& scans) {
+  auto found = descriptors_.find(id);
+  if (found != descriptors_.end()) return found->second;
+  Descriptor histogram{};
+  const std::vector<Eigen::Vector2f> points = scans.scanOf(id).toPoints();
+  for (const Eigen::Vector2f& point : points) {
+    const auto bin = static_cast<std::size_t>(point.norm());
+    if (bin < kHistogramBins) histogram[bin] += 1.0F;
+  }
+  if (!points.empty()) {
+    for (float& value : histogram) value /= static_cast<float>(points.size());
+  }
+  return descriptors_.emplace(id, histogram).first->second;
+}
+
+std::optional<NodeId> ScanLoopSearch::otherMapCandidate(const memory::Memory& memory,
+                                                        ScanMatcher& scans, NodeId node,
+                                                        const std::map<NodeId, PlacedNode>& local) {
+  const Descriptor query = descriptorOf(node, scans);
+  std::optional<NodeId> best;
+  float best_distance = std::numeric_limits<float>::infinity();
+  for (const NodeId id : memory.workingMemory()) {
+    const memory::Node* candidate = memory.node(id);
+    if (local.count(id) || candidate == nullptr || !candidate->odometry_pose) continue;
+    if (scans.scanOf(id).empty()) continue;
+    const Descriptor& other = descriptorOf(id, scans);
+    float distance = 0.0F;
+    for (std::size_t bin = 0; bin < kHistogramBins; ++bin)
+      distance += std::abs(query[bin] - other[bin]);
+    if (distance < best_distance) {
+      best_distance = distance;
+      best = id;
+    }
+  }
+  return best;
+}
+
+std::optional<Link> ScanLoopSearch::match(const memory::Memory& memory, ScanMatcher& scans,
+                                          NodeId node, const LaserScan& scan, NodeId candidate,
+                                          const Transform& guess, double linear_window,
+                                          double angular_window) const {
+  // The candidate's submap in its frame: its scan and its neighbours' along the links.
+  std::vector<registration::PlacedScan> placed;
+  std::map<NodeId, Transform> reached{{candidate, Transform::Identity()}};
+  std::vector<NodeId> frontier{candidate};
+  for (int hop = 0; hop < kSubmapHops; ++hop) {
+    std::vector<NodeId> next;
+    for (const NodeId id : frontier) {
+      const memory::Node* from = memory.node(id);
+      if (from == nullptr) continue;
+      for (const auto& [other, link] : from->links) {
+        if (link.kind != LinkKind::kNeighbor || reached.count(other)) continue;
+        reached.emplace(other, reached.at(id) * link.transform);
+        next.push_back(other);
+      }
+    }
+    frontier = std::move(next);
+  }
+  for (const auto& [id, pose] : reached) {
+    const LaserScan& neighbour = scans.scanOf(id);
+    if (!neighbour.empty()) placed.push_back({pose, robotPoints(neighbour)});
+  }
+  const double cell = registration_.correlative.resolution;
+  const std::vector<Eigen::Vector2f> submap = registration::mergeScans(placed, Transform::Identity(), cell);
+  registration::BranchAndBoundOptions search;
+  // At twice the cell of the correlative search: a quarter of the cells and half the rotations;
+  // ICP refines the pose.
+  search.resolution = 2.0 * cell;
+  search.max_range = registration_.correlative.max_range;
+  search.min_score = options_.scan_loop_min_score;
+  if (submap.size() < 3) return std::nullopt;
+  const std::vector<Eigen::Vector2f> points = robotPoints(scan);
+  const std::optional<registration::CorrelativeMatch> found =
+      registration::BranchAndBoundMatcher(submap, search)
+          .match(points, guess, linear_window, angular_window);
+  if (!found) return std::nullopt;
+  // ICP from the match, node to candidate as every loop closure from the new node.
+  const double reach =
+      std::max(registration_.correlative.linear_window, registration_.correlative.resolution);
+  const registration::RegistrationResult icp = registration::registerScans2d(
+      points, registration::cropToScan(submap, points, found->transform, reach),
+      found->transform.inverse(), registration_.icp);
+  if (!icp.accepted()) return std::nullopt;
+  Link link;
+  link.from = node;
+  link.to = candidate;
+  link.kind = LinkKind::kGlobalLoopClosure;
+  link.transform = icp.transform;
+  link.information = icp.information;
+  return link;
+}
+
+std::vector<Link> ScanLoopSearch::search(const memory::Memory& memory, ScanMatcher& scans,
+                                         NodeId node, const LaserScan& scan,
+                                         const std::map<NodeId, PlacedNode>& local,
+                                         const std::set<NodeId>& linked, bool search_local) {
+  std::vector<Link> links;
+  if (search_local && local.count(node)) {
+    const std::optional<ScanLoopCandidate> candidate = scanLoopCandidate(
+        local, node, linked, options_, registration_.correlative.linear_window,
+        registration_.correlative.angular_window);
+    if (candidate) {
+      // T_candidate_node in the local map: where the search window is centred.
+      const Transform guess = local.at(candidate->id).pose.inverse() * local.at(node).pose;
+      if (std::optional<Link> link = match(memory, scans, node, scan, candidate->id, guess,
+                                           candidate->linear_window, candidate->angular_window))
+        links.push_back(*link);
+    }
+  }
+  // Another map: no relative pose at all; the scan anywhere near the candidate, any heading.
+  if (const std::optional<NodeId> other = otherMapCandidate(memory, scans, node, local)) {
+    if (std::optional<Link> link = match(memory, scans, node, scan, *other, Transform::Identity(),
+                                         options_.scan_loop_max_window, kPi))
+      links.push_back(*link);
+  }
+  return links;
+}
+
+}  // namespace engram

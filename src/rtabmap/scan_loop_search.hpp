@@ -1,0 +1,55 @@
+// Scan loop closures (LocalMapOptions::scan_loop_closures; Hess et al., ICRA 2016): the new
+// node's scan searched by branch and bound over the submap of a WM node, within a window that
+// grows with the path between them, or over another map's submap at every heading. Owns the
+// range-histogram descriptors of the WM nodes' scans. Private to Rtabmap.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <set>
+#include <vector>
+
+#include "engram/core/link.hpp"
+#include "engram/core/sensor_data.hpp"
+#include "engram/local_map/local_map_options.hpp"
+#include "engram/memory/memory.hpp"
+#include "engram/registration/node_registration.hpp"
+#include "local_map/proximity.hpp"
+#include "scan_matcher.hpp"
+
+namespace engram {
+
+class ScanLoopSearch {
+ public:
+  ScanLoopSearch(const registration::RegistrationOptions& registration,
+                 const LocalMapOptions& options);
+
+  /// The loop closures to try for `node` (scan `scan`, in its local map `local`, links to
+  /// `linked` already): at most one in its local map (scanLoopCandidate) and one to a WM node
+  /// of another map (the nearest range histogram). Each is a verified link from `node`: the
+  /// branch-and-bound match at scan_loop_min_score or better, refined by ICP.
+  std::vector<Link> search(const memory::Memory& memory, ScanMatcher& scans, NodeId node,
+                           const LaserScan& scan, const std::map<NodeId, PlacedNode>& local,
+                           const std::set<NodeId>& linked, bool search_local);
+
+  /// Forgets the descriptors of nodes that left RAM.
+  void forget(const std::vector<NodeId>& ids);
+
+ private:
+  static constexpr std::size_t kHistogramBins = 30;
+  using Descriptor = std::array<float, kHistogramBins>;
+
+  const Descriptor& descriptorOf(NodeId id, ScanMatcher& scans);
+  std::optional<NodeId> otherMapCandidate(const memory::Memory& memory, ScanMatcher& scans,
+                                          NodeId node, const std::map<NodeId, PlacedNode>& local);
+  std::optional<Link> match(const memory::Memory& memory, ScanMatcher& scans, NodeId node,
+                            const LaserScan& scan, NodeId candidate, const Transform& guess,
+                            double linear_window, double angular_window) const;
+
+  registration::RegistrationOptions registration_;
+  LocalMapOptions options_;
+  std::map<NodeId, Descriptor> descriptors_;
+};
+
+}  // namespace engram
