@@ -4,8 +4,9 @@
 #   ./scripts/benchmark-laser.sh OUT_DIR [LOG_NAME...]
 #
 # Each raw log is mapped with the wheels (engram-map --odometry fused) and from its scans alone
-# (--odometry scans); each corrected log from its scans alone (their ODOM lines are corrected
-# poses, not odometry). Per run: consecutive and long-range relations against the corrected log
+# (--odometry scans), and cut into 3 sessions at a third and two thirds of its duration
+# (--split-at, with the wheels); each corrected log from its scans alone (their ODOM lines are
+# corrected poses, not odometry). Per run: consecutive and long-range relations against the corrected log
 # (engram-eval relations, with and without --long-range), loop closures, wall time against the
 # log's duration; OUT_DIR/<run>/ holds the export (occupancy.png, ...) and OUT_DIR/table.md the
 # table. LOG_NAME restricts the runs to those names (e.g. intel csail).
@@ -74,21 +75,35 @@ run() {
   local wall seconds
   wall=$(python3 -c "print('%.1f' % ($end - $start))")
   seconds=$(duration "$log")
-  local loops
-  loops=$(echo "$summary" | sed -n 's/.* \([0-9]*\) proximity loop closures.*/\1/p')
+  local judged=""
   local consecutive="—" long_range="—"
   if [ -n "$corrected" ]; then
     consecutive=$(relations "$corrected" "$folder/export/laser_trajectory.txt" "$log")
     long_range=$(relations "$corrected" "$folder/export/laser_trajectory.txt" "$log" --long-range)
+    # False loop closures: off by more than 0.3 m or 3 degrees from the corrected poses.
+    judged=$("$bin/engram-eval" loops "$folder/map.db" "$corrected" --scans "$log" --json 2>/dev/null \
+      | python3 -c 'import json,sys; j=json.load(sys.stdin)
+print("; %d false of %d judged" % (j["false"], j["loop_closures"]))' 2>/dev/null || echo "; loops not judged")
   fi
+  local loops proximity scan_loops sessions
+  proximity=$(echo "$summary" | sed -n 's/.* \([0-9]*\) proximity loop closures.*/\1/p')
+  scan_loops=$(echo "$summary" | sed -n 's/.* \([0-9]*\) scan loop closures.*/\1/p')
+  loops="${proximity:-0} + ${scan_loops:-0}${judged}"
+  if [ -n "$split" ]; then
+    sessions=$(python3 -c 'import json,sys; j=json.load(open(sys.argv[1]))
+print("%s of %s sessions joined" % (j.get("connected_sessions", "?"), j.get("sessions", "?")))' \
+      "$folder/export/summary.json" 2>/dev/null || echo "?")
+    loops="$loops; $sessions"
+  fi
+  # The corrected logs of some buildings stamp every line alike: no duration then.
   local speed
-  speed=$(python3 -c "print('%.0f' % ($seconds / $wall))")
-  echo "| $name | $mode${split:+ split at $split} | $consecutive | $long_range | ${loops:-0} | $wall s of ${seconds} s (${speed}×) |" \
+  speed=$(python3 -c "print('of %s s (%.0f×)' % ($seconds, $seconds / $wall) if $seconds > 0 else '(the log has no clock)')")
+  echo "| $name | $mode${split:+ split at $split} | $consecutive | $long_range | $loops | $wall s $speed |" \
     | tee -a "$out/table.md"
   echo "$summary" > "$folder/summary.txt"
 }
 
-echo "| log | odometry | consecutive relations | long-range relations | loop closures | wall time (× real time) |" > "$out/table.md"
+echo "| log | odometry | consecutive relations | long-range relations | loop closures (proximity + scan) | wall time (× real time) |" > "$out/table.md"
 echo "|---|---|---|---|---|---|" >> "$out/table.md"
 # Raw logs and their corrected logs (fr-clinic has none).
 for pair in "intel:intel" "fr079:freiburg-079" "mit-csail:csail" "fr-clinic_robotlaser:"; do
@@ -97,6 +112,8 @@ for pair in "intel:intel" "fr079:freiburg-079" "mit-csail:csail" "fr-clinic_robo
   corrected=""
   [ -n "$corrected_name" ] && corrected="$data/corrected/$corrected_name-corrected.log.gz"
   for mode in fused scans; do run "$raw" "$data/$raw.clf.bz2" "$corrected" "$mode"; done
+  seconds=$(duration "$data/$raw.clf.bz2")
+  run "$raw" "$data/$raw.clf.bz2" "$corrected" fused "$((seconds / 3)),$((2 * seconds / 3))"
 done
 for corrected in "$data"/corrected/*-corrected.log.gz; do
   name="$(basename "$corrected" -corrected.log.gz)"

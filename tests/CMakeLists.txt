@@ -183,6 +183,15 @@ if(ENGRAM_BUILD_EXAMPLES)
                        "$<TARGET_FILE:engram-map>" "$<TARGET_FILE:engram-eval>" "${raw_log}"
                        "${corrected_log}" "${CMAKE_CURRENT_BINARY_DIR}/map_laser_log_${raw}")
       set_tests_properties(map_laser_log_${raw} PROPERTIES LABELS "end_to_end")
+      if(raw STREQUAL "fr079")
+        # From the scans alone (no wheels): still better than the wheels.
+        add_test(NAME map_laser_log_${raw}_scans_only
+                 COMMAND sh "${CMAKE_CURRENT_SOURCE_DIR}/rtabmap/map_laser_log.sh"
+                         "$<TARGET_FILE:engram-map>" "$<TARGET_FILE:engram-eval>" "${raw_log}"
+                         "${corrected_log}" "${CMAKE_CURRENT_BINARY_DIR}/map_laser_log_${raw}_scans"
+                         scans)
+        set_tests_properties(map_laser_log_${raw}_scans_only PROPERTIES LABELS "end_to_end")
+      endif()
     else()
       message(STATUS "Laser log ${raw_log} not found: end-to-end test map_laser_log_${raw} skipped")
     endif()
@@ -231,4 +240,4 @@ engram_add_test(rtabmap simulated_sessions LABEL end_to_end LIBRARIES engram::si
 # Laser-only mapping through the facade, on a simulated corridor loop.
 # The corridor loop with proximity detection: about 3 minutes under the sanitizers.
 engram_add_test(rtabmap laser_only LIBRARIES engram::sim END_TO_END
-  "LaserOnly.ProximityLoopClosuresCloseTheLoopsOfTheWheelOdometry:LaserOnly.WithoutProximityTheMapFollowsTheRegisteredOdometry")
+  "LaserOnly.ProximityLoopClosuresCloseTheLoopsOfTheWheelOdometry:LaserOnly.WithoutProximityTheMapFollowsTheRegisteredOdometry:LaserOnly.ScanLoopClosuresJoinASecondSessionStartedAtAnUnknownPlace")

@@ -9,6 +9,7 @@
 #include <engram/io/relations_io.hpp>
 #include <engram/io/trajectory_io.hpp>
 #include <engram/storage/sqlite_storage.hpp>
+#include <engram/storage/stored_graph.hpp>
 
 #include "command_line.hpp"
 #include "tool_output.hpp"
@@ -410,6 +411,99 @@ void relations(const Arguments& arguments) {
   std::printf("rotational error: %.6f +- %.6f deg (max %.6f); squared %.6f +- %.6f deg^2\n",
               result.rotation.mean * d, result.rotation.std * d, result.rotation.max * d,
               result.rotation_squared.mean * d * d, result.rotation_squared.std * d * d);
+}
+
+// A loop closure is false when it is off by more than these from the corrected poses (issue 19).
+constexpr double kFalseTranslation = 0.3;
+constexpr double kFalseRotation = 3.0 / kDegreesPerRadian;
+// A node is placed from a corrected line at most this many laser lines away, by the wheels'
+// motion between them (the Intel log's wheels err by 3.6 degrees per 0.7 m: beyond a few
+// lines they would decide the verdict). Farther loop closures are counted, not judged.
+constexpr std::size_t kMaxLinesFromCorrected = 2;
+
+void loops(const Arguments& arguments) {
+  engram::storage::SqliteStorageOptions storage_options;
+  storage_options.read_only = true;
+  const engram::storage::SqliteStorage storage(arguments.inputs[0], storage_options);
+  const std::string& reference = arguments.inputs[1];
+  const std::string raw_log = arguments.scans.value_or(reference);
+  const std::vector<engram::io::CarmenLaser> raw = frontLasers(raw_log);
+  const std::vector<engram::io::CarmenLaser> corrected = frontLasers(reference);
+  const std::vector<std::size_t> lines = rawIndicesByReadings(corrected, reference, raw, raw_log);
+  // The corrected robot pose of each raw line that the corrected log holds, by raw index.
+  std::map<std::size_t, engram::Transform> truth;
+  for (std::size_t c = 0; c < lines.size(); ++c) {
+    truth[lines[c]] = corrected[c].T_world_laser * corrected[c].scan.T_robot_laser.inverse();
+  }
+  // A node's frame is the raw line frame_id - 1 (engram-map numbers a log's laser lines from 1);
+  // between corrected lines the nearest one's pose and the wheels' motion since place it (the
+  // wheels err by millimetres over the fraction of a second between two lines).
+  const auto poseOf = [&](engram::NodeId node) -> std::optional<engram::Transform> {
+    const std::optional<engram::storage::NodeRecord> record = storage.loadNode(node);
+    if (!record || record->frame_id < 1 ||
+        static_cast<std::size_t>(record->frame_id) > raw.size()) {
+      throw engram::DataError(arguments.inputs[0] + ": node " + std::to_string(node) +
+                              " is not a laser line of " + raw_log);
+    }
+    const std::size_t k = static_cast<std::size_t>(record->frame_id) - 1;
+    auto after = truth.lower_bound(k);
+    auto nearest = after;
+    if (after == truth.end() || (after != truth.begin() && k - std::prev(after)->first <
+                                                               after->first - k))
+      nearest = std::prev(after);
+    const std::size_t gap = nearest->first > k ? nearest->first - k : k - nearest->first;
+    if (gap > kMaxLinesFromCorrected) return std::nullopt;
+    return nearest->second * raw[nearest->first].T_odom_robot.inverse() * raw[k].T_odom_robot;
+  };
+  const engram::PoseGraph graph = engram::storage::loadStoredGraph(storage);
+  std::map<engram::LinkKind, std::pair<std::size_t, std::size_t>> counts;  // kind -> (all, false)
+  std::vector<double> translation, rotation;
+  std::size_t unjudged = 0;
+  for (const engram::Link& link : graph.links) {
+    if (link.kind == engram::LinkKind::kNeighbor || link.kind == engram::LinkKind::kMerged)
+      continue;
+    const std::optional<engram::Transform> from = poseOf(link.from), to = poseOf(link.to);
+    if (!from || !to) {
+      ++unjudged;
+      continue;
+    }
+    const engram::Transform expected = from->inverse() * *to;
+    const engram::Transform error = expected.inverse() * link.transform;
+    const double t = error.translation().norm(), r = engram::rotationAngle(error);
+    translation.push_back(t);
+    rotation.push_back(r);
+    auto& [all, wrong] = counts[link.kind];
+    ++all;
+    wrong += t > kFalseTranslation || r > kFalseRotation;
+  }
+  std::size_t all = 0, wrong = 0;
+  for (const auto& [kind, count] : counts) {
+    all += count.first;
+    wrong += count.second;
+  }
+  if (arguments.json) {
+    Json json;
+    json["loop_closures"] = all;
+    json["false"] = wrong;
+    for (const auto& [kind, count] : counts) {
+      json[std::string(engram::toString(kind))] = {{"all", count.first}, {"false", count.second}};
+    }
+    json["unjudged"] = unjudged;
+    return printJson(json);
+  }
+  std::printf("%zu loop closures judged, %zu false (off by more than %.1f m or %.0f deg); %zu "
+              "not judged (a node more than %zu laser lines from a corrected one)\n",
+              all, wrong, kFalseTranslation, kFalseRotation * kDegreesPerRadian, unjudged,
+              kMaxLinesFromCorrected);
+  for (const auto& [kind, count] : counts) {
+    std::printf("  %s: %zu, %zu false\n", std::string(engram::toString(kind)).c_str(),
+                count.first, count.second);
+  }
+  if (!translation.empty()) {
+    printStatistics("translation error", engram::eval::errorStatistics(translation), 1.0, "m");
+    printStatistics("rotation error", engram::eval::errorStatistics(rotation), kDegreesPerRadian,
+                    "deg");
+  }
 }
 
 void lcd(const Arguments& arguments) {

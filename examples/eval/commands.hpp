@@ -34,5 +34,7 @@ void rpe(const Arguments& arguments);
 void kitti(const Arguments& arguments);
 void relations(const Arguments& arguments);
 void lcd(const Arguments& arguments);
+/// The loop closures of a map database of a CARMEN log, against its corrected log.
+void loops(const Arguments& arguments);
 
 }  // namespace eval_tool

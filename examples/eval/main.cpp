@@ -7,6 +7,7 @@
 //   engram-eval kitti GT EST [--json]
 //   engram-eval relations REL EST [--max-difference S] [--scans RAW_LOG] [--clock auto|logger|ipc]
 //                                 [--long-range] [--json]
+//   engram-eval loops MAP.db CORRECTED_LOG [--scans RAW_LOG] [--json]
 //   engram-eval lcd GT_MATRIX MAP.db [--json]
 //
 // Trajectories are TUM ("stamp tx ty tz qx qy qz qw") or KITTI (12 numbers per line, stamps
@@ -45,7 +46,7 @@ using eval_tool::Arguments;
 // Each command takes only the options it reads: any other is refused (CLI11 names it) rather
 // than silently ignored.
 Arguments parse(int argc, char** argv) {
-  const std::string commands = "ate, rpe, kitti, relations or lcd";
+  const std::string commands = "ate, rpe, kitti, relations, loops or lcd";
   CLI::App app("Trajectory and loop-closure evaluation. Trajectories are TUM or KITTI files (told "
                "apart by their first line) or CARMEN logs (their laser poses).",
                "engram-eval");
@@ -104,6 +105,12 @@ Arguments parse(int argc, char** argv) {
   relations->add_flag("--long-range", arguments.long_range,
                       "relations between revisits of REL (a corrected log): poses within 2 m and "
                       "30 deg, at least 30 s apart");
+  CLI::App* loops = app.add_subcommand(
+      "loops", "loop closures of a map database of a CARMEN log against its corrected log");
+  files(loops, "MAP.db", "CORRECTED_LOG");
+  loops->add_option("--scans", scans,
+                    "the raw log the map was made from (default: the corrected log itself)")
+      ->type_name("RAW_LOG");
   CLI::App* lcd = app.add_subcommand("lcd", "loop closures of a map database against a "
                                             "ground-truth matrix, frame by frame");
   files(lcd, "GT_MATRIX", "MAP.db");
@@ -139,10 +146,12 @@ int main(int argc, char** argv) {
       eval_tool::kitti(arguments);
     } else if (arguments.command == "relations") {
       eval_tool::relations(arguments);
+    } else if (arguments.command == "loops") {
+      eval_tool::loops(arguments);
     } else if (arguments.command == "lcd") {
       eval_tool::lcd(arguments);
     } else {
-      usage("unknown command '" + arguments.command + "' (ate, rpe, kitti, relations or lcd)");
+      usage("unknown command '" + arguments.command + "' (ate, rpe, kitti, relations, loops or lcd)");
     }
   } catch (const std::exception& error) {
     std::fprintf(stderr, "engram-eval: %s\n", error.what());

@@ -43,6 +43,18 @@ std::optional<std::string> BranchAndBoundOptions::validate() const {
   }
   if (!(min_score > 0.0 && min_score <= 1.0))
     return optionViolation("BranchAndBoundOptions::min_score", min_score, "in (0, 1]");
+  if (!(uniqueness_ratio >= 0.0 && uniqueness_ratio < 1.0)) {
+    return optionViolation("BranchAndBoundOptions::uniqueness_ratio", uniqueness_ratio,
+                           "in [0, 1)");
+  }
+  if (!(distinct_translation >= 0.0) || !std::isfinite(distinct_translation)) {
+    return optionViolation("BranchAndBoundOptions::distinct_translation", distinct_translation,
+                           ">= 0, finite");
+  }
+  if (!(distinct_rotation >= 0.0) || !std::isfinite(distinct_rotation)) {
+    return optionViolation("BranchAndBoundOptions::distinct_rotation", distinct_rotation,
+                           ">= 0, finite");
+  }
   return std::nullopt;
 }
 
@@ -175,13 +187,33 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::match(
   float best = static_cast<float>(matcher.options.min_score * static_cast<double>(count)) -
                1e-4F * static_cast<float>(count);
   std::optional<Candidate> found;
+  // The second pass (uniqueness): a leaf counts only when distinct from the match, and a block
+  // that holds only poses near it is skipped.
+  std::optional<Candidate> rival;
+  const auto yawOffset = [&](const Candidate& a, const Candidate& b) {
+    return std::abs(std::remainder(yaws[static_cast<std::size_t>(a.rotation)] -
+                                       yaws[static_cast<std::size_t>(b.rotation)],
+                                   2.0 * kPi));
+  };
+  const auto nearMatch = [&](const Candidate& candidate, int height) {
+    if (yawOffset(candidate, *found) > matcher.options.distinct_rotation) return false;
+    const double extent = r * ((1 << height) - 1);
+    const Eigen::Vector2d offset(r * (candidate.u - found->u), r * (candidate.v - found->v));
+    // The farthest corner of the block from the match.
+    const double far_x = std::max(std::abs(offset.x()), std::abs(offset.x() + extent));
+    const double far_y = std::max(std::abs(offset.y()), std::abs(offset.y() + extent));
+    return std::hypot(far_x, far_y) <= matcher.options.distinct_translation;
+  };
+  bool second_pass = false;
   const auto search = [&](const auto& self, const std::vector<Candidate>& level,
                           int height) -> void {
     for (const Candidate& candidate : level) {
-      if (candidate.score <= best) return;  // sorted: no later one does better
+      if (rival || candidate.score <= best) return;  // sorted: no later one does better
+      if (second_pass && nearMatch(candidate, height)) continue;
       if (height == 0) {
         best = candidate.score;
-        found = candidate;
+        (second_pass ? rival : found) = candidate;
+        if (second_pass) return;  // one distinct rival is enough
         continue;
       }
       const int half = 1 << (height - 1);
@@ -200,6 +232,16 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::match(
   };
   search(search, candidates, top);
   if (!found) return std::nullopt;
+  if (matcher.options.uniqueness_ratio > 0.0) {
+    // Aliasing (a symmetric corridor, two identical rooms): another pose, distinct from the
+    // match, that explains the scan nearly as well makes the match no evidence of the place.
+    second_pass = true;
+    const float match_score = best;
+    best = static_cast<float>(matcher.options.uniqueness_ratio) * match_score;
+    search(search, candidates, top);
+    if (rival) return std::nullopt;
+    best = match_score;
+  }
   CorrelativeMatch match;
   match.points = count;
   match.score = static_cast<double>(found->score) / static_cast<double>(count);

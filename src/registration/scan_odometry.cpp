@@ -225,6 +225,7 @@ struct ScanOdometry::Impl {
       // The best pose of the window, however little of the scan it explains beyond ICP's own
       // bar (min_correspondence_ratio): ICP then accepts or rejects it.
       search.min_score = std::max(options.icp.min_correspondence_ratio, 1e-3);
+      search.uniqueness_ratio = 0.0;  // the odometry needs the best pose, aliased or not
       recovery.emplace(submap_points, search);
     }
     const std::optional<CorrelativeMatch> match = recovery->match(

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+
+#include <Eigen/Geometry>
 #include <limits>
 #include <utility>
 
@@ -16,6 +18,13 @@ constexpr double kPi = 3.14159265358979323846;
 // The submap of a candidate: its scan and those of its neighbours up to this many links away
 // on each side (about 2 m of trajectory at engram-map's 0.5 m keyframes).
 constexpr int kSubmapHops = 2;
+// Another map's candidates searched per frame (by range histogram), and when two of their
+// matches are rivals: BranchAndBoundOptions' uniqueness test, across submaps.
+constexpr std::size_t kOtherMapCandidates = 3;
+const registration::BranchAndBoundOptions kUniqueness;
+const double kUniquenessRatio = kUniqueness.uniqueness_ratio;
+const double kDistinctTranslation = kUniqueness.distinct_translation;
+const double kDistinctRotation = kUniqueness.distinct_rotation;
 
 std::vector<Eigen::Vector2f> robotPoints(const LaserScan& scan) {
   std::vector<Eigen::Vector2f> points;
@@ -51,12 +60,14 @@ const ScanLoopSearch::Descriptor& ScanLoopSearch::descriptorOf(NodeId id, ScanMa
   return descriptors_.emplace(id, histogram).first->second;
 }
 
-std::optional<NodeId> ScanLoopSearch::otherMapCandidate(const memory::Memory& memory,
-                                                        ScanMatcher& scans, NodeId node,
-                                                        const std::map<NodeId, PlacedNode>& local) {
+// The WM nodes of other maps whose range histograms are nearest the node's, nearest first:
+// at most kOtherMapCandidates, each from another stretch of trajectory (kSubmapHops apart
+// and more), so that an aliased place shows as two matches.
+std::vector<NodeId> ScanLoopSearch::otherMapCandidates(const memory::Memory& memory,
+                                                       ScanMatcher& scans, NodeId node,
+                                                       const std::map<NodeId, PlacedNode>& local) {
   const Descriptor query = descriptorOf(node, scans);
-  std::optional<NodeId> best;
-  float best_distance = std::numeric_limits<float>::infinity();
+  std::vector<std::pair<float, NodeId>> ranked;
   for (const NodeId id : memory.workingMemory()) {
     const memory::Node* candidate = memory.node(id);
     if (local.count(id) || candidate == nullptr || !candidate->odometry_pose) continue;
@@ -65,15 +76,22 @@ std::optional<NodeId> ScanLoopSearch::otherMapCandidate(const memory::Memory& me
     float distance = 0.0F;
     for (std::size_t bin = 0; bin < kHistogramBins; ++bin)
       distance += std::abs(query[bin] - other[bin]);
-    if (distance < best_distance) {
-      best_distance = distance;
-      best = id;
-    }
+    ranked.emplace_back(distance, id);
   }
-  return best;
+  std::sort(ranked.begin(), ranked.end());
+  std::vector<NodeId> chosen;
+  for (const auto& [distance, id] : ranked) {
+    if (chosen.size() == kOtherMapCandidates) break;
+    const bool apart = std::all_of(chosen.begin(), chosen.end(), [id = id](NodeId other) {
+      return std::abs(static_cast<long long>(other) - static_cast<long long>(id)) >
+             2 * kSubmapHops;
+    });
+    if (apart) chosen.push_back(id);
+  }
+  return chosen;
 }
 
-std::optional<Link> ScanLoopSearch::match(const memory::Memory& memory, ScanMatcher& scans,
+std::optional<ScanLoopSearch::Match> ScanLoopSearch::match(const memory::Memory& memory, ScanMatcher& scans,
                                           NodeId node, const LaserScan& scan, NodeId candidate,
                                           const Transform& guess, double linear_window,
                                           double angular_window) const {
@@ -125,7 +143,7 @@ std::optional<Link> ScanLoopSearch::match(const memory::Memory& memory, ScanMatc
   link.kind = LinkKind::kGlobalLoopClosure;
   link.transform = icp.transform;
   link.information = icp.information;
-  return link;
+  return Match{link, found->score};
 }
 
 std::vector<Link> ScanLoopSearch::search(const memory::Memory& memory, ScanMatcher& scans,
@@ -140,16 +158,36 @@ std::vector<Link> ScanLoopSearch::search(const memory::Memory& memory, ScanMatch
     if (candidate) {
       // T_candidate_node in the local map: where the search window is centred.
       const Transform guess = local.at(candidate->id).pose.inverse() * local.at(node).pose;
-      if (std::optional<Link> link = match(memory, scans, node, scan, candidate->id, guess,
-                                           candidate->linear_window, candidate->angular_window))
-        links.push_back(*link);
+      if (std::optional<Match> found = match(memory, scans, node, scan, candidate->id, guess,
+                                             candidate->linear_window, candidate->angular_window))
+        links.push_back(found->link);
     }
   }
-  // Another map: no relative pose at all; the scan anywhere near the candidate, any heading.
-  if (const std::optional<NodeId> other = otherMapCandidate(memory, scans, node, local)) {
-    if (std::optional<Link> link = match(memory, scans, node, scan, *other, Transform::Identity(),
-                                         options_.scan_loop_max_window, kPi))
-      links.push_back(*link);
+  // Another map: no relative pose at all; the scan anywhere near each candidate, any heading.
+  // Two candidates that place the node at distinct poses of their map, both explaining the
+  // scan about as well, are an aliased place (a symmetric corridor): neither is kept.
+  std::vector<std::pair<Match, Transform>> found;  // with T_odom_node in the candidate's map
+  for (const NodeId other : otherMapCandidates(memory, scans, node, local)) {
+    if (std::optional<Match> match_found = match(memory, scans, node, scan, other,
+                                                 Transform::Identity(),
+                                                 options_.scan_loop_max_window, kPi)) {
+      const Transform placed =
+          *memory.node(other)->odometry_pose * match_found->link.transform.inverse();
+      found.emplace_back(*match_found, placed);
+    }
+  }
+  std::sort(found.begin(), found.end(),
+            [](const auto& a, const auto& b) { return a.first.score > b.first.score; });
+  if (!found.empty()) {
+    const bool aliased = std::any_of(found.begin() + 1, found.end(), [&](const auto& rival) {
+      if (memory.node(rival.first.link.to)->map_id != memory.node(found[0].first.link.to)->map_id)
+        return rival.first.score >= kUniquenessRatio * found[0].first.score;
+      const Transform offset = found[0].second.inverse() * rival.second;
+      const bool distinct = offset.translation().norm() > kDistinctTranslation ||
+                            Eigen::AngleAxisd(offset.linear()).angle() > kDistinctRotation;
+      return distinct && rival.first.score >= kUniquenessRatio * found[0].first.score;
+    });
+    if (!aliased) links.push_back(found[0].first.link);
   }
   return links;
 }

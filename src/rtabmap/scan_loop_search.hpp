@@ -41,11 +41,15 @@ class ScanLoopSearch {
   using Descriptor = std::array<float, kHistogramBins>;
 
   const Descriptor& descriptorOf(NodeId id, ScanMatcher& scans);
-  std::optional<NodeId> otherMapCandidate(const memory::Memory& memory, ScanMatcher& scans,
-                                          NodeId node, const std::map<NodeId, PlacedNode>& local);
-  std::optional<Link> match(const memory::Memory& memory, ScanMatcher& scans, NodeId node,
-                            const LaserScan& scan, NodeId candidate, const Transform& guess,
-                            double linear_window, double angular_window) const;
+  std::vector<NodeId> otherMapCandidates(const memory::Memory& memory, ScanMatcher& scans,
+                                         NodeId node, const std::map<NodeId, PlacedNode>& local);
+  struct Match {
+    Link link;
+    double score = 0.0;
+  };
+  std::optional<Match> match(const memory::Memory& memory, ScanMatcher& scans, NodeId node,
+                             const LaserScan& scan, NodeId candidate, const Transform& guess,
+                             double linear_window, double angular_window) const;
 
   registration::RegistrationOptions registration_;
   LocalMapOptions options_;

@@ -229,6 +229,56 @@ TEST(LaserOnly, WithoutScanMatchingThePosesAreTheWheelOdometry) {
   }
 }
 
+// The planar error of a loop closure against the truth (node k is frame k).
+double linkError(const Link& link, const LaserRun& run, double* rotation) {
+  const Transform truth =
+      run.truth[link.from - 1].T_world_robot.inverse() * run.truth[link.to - 1].T_world_robot;
+  const Transform error = truth.inverse() * link.transform;
+  *rotation = std::abs(yawOf(error));
+  return error.translation().norm();
+}
+
+TEST(LaserOnly, ScanLoopClosuresJoinASecondSessionStartedAtAnUnknownPlace) {
+  // Lap 1 is a session; lap 2 another, its odometry reset to the identity where it starts (a
+  // robot switched on again at a place it does not know), so nothing but the scans relates
+  // the two. The search over the first session's submaps at every heading finds the place,
+  // and the consensus of the session join accepts it.
+  const LaserRun run = driveTwoLaps();
+  const std::size_t half = run.truth.size() / 2;
+  RtabmapOptions options = laserOptions(true, true);
+  options.local_map.scan_loop_closures = true;
+  Rtabmap rtabmap(options);
+  std::vector<Link> across;
+  std::size_t scan_loop_closures = 0;
+  Transform restart = Transform::Identity();
+  for (std::size_t k = 0; k < run.truth.size(); ++k) {
+    SensorData frame = laserFrame(run, k);
+    if (k == half) {
+      rtabmap.startNewSession();
+      restart = run.odometry[k].inverse();
+    }
+    if (k >= half) frame.odometry->T_odom_robot = restart * run.odometry[k];
+    const ProcessResult result = rtabmap.process(frame);
+    scan_loop_closures += result.scan_loop_closures.size();
+    for (const Link& link : result.loop_closures) {
+      if (link.to <= static_cast<NodeId>(half) && link.from > static_cast<NodeId>(half))
+        across.push_back(link);
+    }
+  }
+  ASSERT_GE(across.size(), 3U) << "the join needs 3 consistent loop closures";
+  EXPECT_GE(scan_loop_closures, 1U);
+  for (const Link& link : across) {
+    double rotation = 0.0;
+    const double translation = linkError(link, run, &rotation);
+    EXPECT_LT(translation, 0.1) << link.from << " -> " << link.to;
+    EXPECT_LT(rotation, 0.02) << link.from << " -> " << link.to;
+  }
+  // One map now: the local map holds both sessions.
+  const PoseGraph graph = rtabmap.localMap();
+  EXPECT_TRUE(graph.poses.count(1)) << "the first session's first node";
+  EXPECT_TRUE(graph.poses.count(static_cast<NodeId>(run.truth.size())));
+}
+
 TEST(LaserOnly, AFrameWithAScanButNoOdometryIsRefused) {
   const LaserRun run = driveTwoLaps();
   Rtabmap rtabmap(laserOptions(true, true));

@@ -3,11 +3,12 @@
 # and its trajectory reproduces the corrected log's relations better than the raw wheel
 # odometry does, in translation and in rotation (the relations metric of Kuemmerle et al. 2009,
 # scans matched by their readings). Also checks the export.
-#   map_laser_log.sh ENGRAM_MAP ENGRAM_EVAL RAW_LOG CORRECTED_LOG OUT_DIR
+#   map_laser_log.sh ENGRAM_MAP ENGRAM_EVAL RAW_LOG CORRECTED_LOG OUT_DIR [ODOMETRY]
+# ODOMETRY: engram-map's --odometry (fused, the default, or scans: the scans alone).
 set -eu
-map=$1 eval=$2 raw=$3 corrected=$4 out=$5
+map=$1 eval=$2 raw=$3 corrected=$4 out=$5 odometry=${6:-fused}
 rm -rf "$out" && mkdir -p "$out"
-"$map" -q --db "$out/map.db" --export "$out/export" "$raw" > "$out/map.txt"
+"$map" -q --odometry "$odometry" --db "$out/map.db" --export "$out/export" "$raw" > "$out/map.txt"
 cat "$out/map.txt"
 for file in trajectory.txt laser_trajectory.txt poses.txt graph.g2o occupancy.png occupancy.pgm \
     summary.json; do

@@ -73,6 +73,10 @@ RtabmapOptions everyFieldChanged() {
   options.local_map.proximity_radius = 7.5;
   options.local_map.proximity_max_angle = 0.5;
   options.local_map.proximity_max_candidates = 2;
+  options.local_map.scan_loop_closures = true;
+  options.local_map.scan_loop_window_per_metre = 0.05;
+  options.local_map.scan_loop_max_window = 3.0;
+  options.local_map.scan_loop_min_score = 0.7;
   options.local_map.icp_odometry_refinement = true;
   options.local_map.icp_odometry_gate = 11.34;
   options.registration.correlative.resolution = 0.03;
@@ -141,7 +145,7 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
   }
   EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop",
                                              "registration", "storage", "graph", "local_map"}));
-  EXPECT_EQ(describeOptions().size(), 81U);
+  EXPECT_EQ(describeOptions().size(), 85U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {

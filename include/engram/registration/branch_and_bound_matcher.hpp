@@ -35,6 +35,17 @@ struct ENGRAM_EXPORT BranchAndBoundOptions {
   /// global_localization_min_score). Every scan matches somewhere; only a match that explains
   /// most of the scan is evidence of the place.
   double min_score = 0.6;
+  /// Uniqueness: the match is refused when a pose distinct from it (farther than
+  /// distinct_translation, or turned more than distinct_rotation) scores at least this share
+  /// of its score ([0, 1); 0: no test; default 0.9). A corridor that looks the same along its
+  /// length or turned about, two identical rooms: a scan that fits two places is evidence of
+  /// neither, and a wrong loop closure between sessions would join them wrongly.
+  double uniqueness_ratio = 0.9;
+  /// Distinct poses: this far apart, metres (>= 0; default 1, beyond the score's peak of a few
+  /// cells and ICP's basin) ...
+  double distinct_translation = 1.0;
+  /// ... or turned this much, radians (>= 0; default 0.35, the correlative search's window).
+  double distinct_rotation = 0.35;
 
   std::optional<std::string> validate() const;
 };
@@ -53,7 +64,8 @@ class ENGRAM_EXPORT BranchAndBoundMatcher {
 
   /// The best pose T_submap_scan of `scan` (points in its own frame) within `linear_window`
   /// metres on x and y and `angular_window` radians (at most pi: every heading) of `guess`,
-  /// when its score reaches min_score; std::nullopt otherwise or when the scan has fewer than
+  /// when its score reaches min_score and no distinct pose rivals it (uniqueness_ratio);
+  /// std::nullopt otherwise or when the scan has fewer than
   /// 3 usable points. Exact on the grid: no pose of the window scores higher. Throws
   /// InvalidOptionsError for a negative or non-finite window.
   std::optional<CorrelativeMatch> match(const std::vector<Eigen::Vector2f>& scan,
