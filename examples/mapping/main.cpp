@@ -24,6 +24,9 @@
 #include "sessions.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -64,12 +67,11 @@ Arguments parseArguments(int argc, char** argv) {
                  "or the wheel odometry as it is (wheels)")
       ->type_name("fused|scans|wheels")
       ->check(CLI::IsMember({"fused", "scans", "wheels"}));
-  app.add_option("--split-at", arguments.split_at,
+  std::string split_at;
+  app.add_option("--split-at", split_at,
                  "CARMEN logs: cut each log into sessions at these seconds from its start, each "
                  "with its odometry reset (the multi-session experiment on one log)")
-      ->type_name("T1,T2,...")
-      ->delimiter(',')
-      ->check(CLI::PositiveNumber);
+      ->type_name("T1,T2,...");
   app.add_flag("-q", arguments.quiet, "no progress line");
   const engram_tools::MappingOptionFlags mapping(
       app, {{"--db", "--database-path",
@@ -79,6 +81,15 @@ Arguments parseArguments(int argc, char** argv) {
   arguments.laser_odometry = laser_odometry == "scans"    ? mapping::LaserOdometry::kScans
                             : laser_odometry == "wheels" ? mapping::LaserOdometry::kWheels
                                                          : mapping::LaserOdometry::kFused;
+  std::istringstream cuts(split_at);
+  for (std::string cut; std::getline(cuts, cut, ',');) {
+    char* end = nullptr;
+    const double seconds = std::strtod(cut.c_str(), &end);
+    if (cut.empty() || end != cut.c_str() + cut.size() || !(seconds > 0.0) ||
+        !std::isfinite(seconds))
+      throw UsageError("--split-at: '" + cut + "' is not a positive number of seconds");
+    arguments.split_at.push_back(seconds);
+  }
   arguments.print_options = mapping.printOptionsRequested();
   // Laser-only mapping closes loops by proximity ICP on a planar robot: those are its
   // defaults, which --config and --NAME VALUE can still change.

@@ -323,10 +323,26 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   Transform motion = wheel_motion;
   result.covariance = wheelCovariance(wheel_motion);
   const std::vector<Eigen::Vector2f> points = robotFramePoints(scan, "scan");
-  const RegistrationResult registration = odometry.registerToSubmap(points, wheel_motion);
+  std::optional<CorrelativeMatch> match;
+  RegistrationResult registration = odometry.registerToSubmap(points, wheel_motion, &match);
+  const auto fuse = [&](const RegistrationResult& candidate) -> std::optional<FusedMotion> {
+    if (!candidate.accepted()) return std::nullopt;
+    return fuseMotion(wheel_motion, result.covariance, candidate,
+                      odometry.options.consistency_gate);
+  };
+  std::optional<FusedMotion> fused = fuse(registration);
+  // As without wheels, the wider search when the narrow one may have missed the scan (a poor
+  // match, its best pose on the window's edge, a registration the wheels reject); its result
+  // is gated by the wheels as well.
+  if (!fused || !match || match->score < odometry.options.min_match_score ||
+      odometry.onWindowEdge(wheel_motion, match->transform)) {
+    RegistrationResult recovered = odometry.recoverOnSubmap(points, wheel_motion);
+    if (std::optional<FusedMotion> recovered_fused = fuse(recovered)) {
+      fused = recovered_fused;
+      registration = std::move(recovered);
+    }
+  }
   if (registration.accepted()) {
-    const std::optional<FusedMotion> fused = fuseMotion(
-        wheel_motion, result.covariance, registration, odometry.options.consistency_gate);
     if (fused) {
       motion = fused->motion;
       result.covariance = fused->covariance;

@@ -146,6 +146,18 @@ std::optional<ScanLoopSearch::Match> ScanLoopSearch::match(const memory::Memory&
   return Match{link, found->score};
 }
 
+std::optional<Link> ScanLoopSearch::verifyProximity(const memory::Memory& memory,
+                                                   ScanMatcher& scans, NodeId node,
+                                                   const LaserScan& scan, NodeId candidate,
+                                                   const Transform& guess) const {
+  std::optional<Match> found =
+      match(memory, scans, node, scan, candidate, guess, registration_.correlative.linear_window,
+            registration_.correlative.angular_window);
+  if (!found) return std::nullopt;
+  found->link.kind = LinkKind::kProximityLoopClosure;
+  return found->link;
+}
+
 std::vector<Link> ScanLoopSearch::search(const memory::Memory& memory, ScanMatcher& scans,
                                          NodeId node, const LaserScan& scan,
                                          const std::map<NodeId, PlacedNode>& local,

@@ -33,6 +33,15 @@ class ScanLoopSearch {
                            const LaserScan& scan, const std::map<NodeId, PlacedNode>& local,
                            const std::set<NodeId>& linked, bool search_local);
 
+  /// The proximity loop closure from `node` to `candidate` verified as a scan loop closure: the
+  /// branch-and-bound match on the candidate's submap within the correlative search's window
+  /// around `guess` (T_candidate_node), at scan_loop_min_score and unique, refined by ICP; a
+  /// kProximityLoopClosure. What proximity loop closures go through when scan loop closures
+  /// are on: ICP alone accepts a corridor's slide or a crowd.
+  std::optional<Link> verifyProximity(const memory::Memory& memory, ScanMatcher& scans,
+                                      NodeId node, const LaserScan& scan, NodeId candidate,
+                                      const Transform& guess) const;
+
   /// Forgets the descriptors of nodes that left RAM.
   void forget(const std::vector<NodeId>& ids);
 

@@ -200,7 +200,10 @@ void Rtabmap::Impl::detectProximityLoopClosures(FrameContext& frame) {
       const Transform guess =
           loop_closures.poses().at(node).inverse() * loop_closures.poses().at(candidate);
       const std::optional<Link> link =
-          scan_matcher.registerProximity(node, frame.data.scan, candidate, guess);
+          options.local_map.scan_loop_closures
+              ? scan_loops.verifyProximity(memory, scan_matcher, node, frame.data.scan, candidate,
+                                           guess.inverse())
+              : scan_matcher.registerProximity(node, frame.data.scan, candidate, guess);
       if (link) acceptScanLoopClosure(frame, *link, frame.proximity_loop_closures);
     }
   }

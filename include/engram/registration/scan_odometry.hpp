@@ -49,11 +49,12 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   /// the scans of the last metres agree with each other, and the error grows only as the
   /// submap moves on. 1: the last keyframe alone.
   int submap_keyframes = 10;
-  /// Scans only: a scan whose search around the prediction explains less than this share of
+  /// A scan whose search around the prediction (or the wheels' motion) explains less than this share of
   /// it (the correlative match's score), whose best pose lies on the search window's edge,
   /// whose ICP fails, or that has no prediction (no clock, a gap over 1 s) is searched again by
   /// branch and bound over the recovery window, for its best pose there, which ICP then
-  /// accepts or not ((0, 1]; default 0.6, as LocalMapOptions::scan_loop_min_score). Without
+  /// accepts or not (with wheels: and the gate; (0, 1]; default 0.6, as LocalMapOptions::
+  /// scan_loop_min_score). Without
   /// wheels nothing bounds the motion between two scans: a handheld turn, a clock that stamps
   /// scans alike, or a log subsampled to about a metre and tens of degrees between scans (the
   /// benchmark's corrected logs).
