@@ -198,7 +198,8 @@ if(ENGRAM_BUILD_EXAMPLES)
   endforeach()
   set(intel_corrected "${ENGRAM_DEFAULT_DATA_DIR}/laser/corrected/intel-corrected.log.gz")
   set(fr079_raw "${ENGRAM_DEFAULT_DATA_DIR}/laser/fr079.clf.bz2")
-  if(EXISTS "${intel_corrected}" AND EXISTS "${fr079_raw}")
+  set(csail_raw "${ENGRAM_DEFAULT_DATA_DIR}/laser/mit-csail.clf.bz2")
+  if(EXISTS "${intel_corrected}" AND EXISTS "${fr079_raw}" AND EXISTS "${csail_raw}")
     # Relations of one log scored on another's trajectory: refused, naming both files.
     add_test(NAME eval_relations_refuses_another_log
              COMMAND sh -c "! '$<TARGET_FILE:engram-eval>' relations '${intel_corrected}' '${fr079_raw}' \
@@ -210,10 +211,10 @@ if(ENGRAM_BUILD_EXAMPLES)
     set(split_folder "${CMAKE_CURRENT_BINARY_DIR}/map_laser_log_split")
     add_test(NAME map_laser_log_split
              COMMAND sh -c "rm -rf '${split_folder}' && mkdir -p '${split_folder}' && \
-               '$<TARGET_FILE:engram-map>' -q --db '${split_folder}/map.db' --split-at 300,600 \
-                 '${fr079_raw}' > '${split_folder}/map.txt' && cat '${split_folder}/map.txt' && \
+               '$<TARGET_FILE:engram-map>' -q --db '${split_folder}/map.db' --split-at 140,280 \
+                 '${csail_raw}' > '${split_folder}/map.txt' && cat '${split_folder}/map.txt' && \
                grep -q ' frames in 3 sessions' '${split_folder}/map.txt' && \
-               ! '$<TARGET_FILE:engram-map>' -q --db '${split_folder}/bad.db' --split-at 600,300 '${fr079_raw}'")
+               ! '$<TARGET_FILE:engram-map>' -q --db '${split_folder}/bad.db' --split-at 280,140 '${csail_raw}'")
     set_tests_properties(map_laser_log_split PROPERTIES LABELS "end_to_end")
   endif()
 endif()

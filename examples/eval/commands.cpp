@@ -430,10 +430,12 @@ void loops(const Arguments& arguments) {
   const std::vector<engram::io::CarmenLaser> raw = frontLasers(raw_log);
   const std::vector<engram::io::CarmenLaser> corrected = frontLasers(reference);
   const std::vector<std::size_t> lines = rawIndicesByReadings(corrected, reference, raw, raw_log);
-  // The corrected robot pose of each raw line that the corrected log holds, by raw index.
+  // The corrected robot pose of each raw line that the corrected log holds, by raw index, with
+  // the raw line's laser mounting (the map's robot frame; some corrected logs write the laser
+  // pose in both of their pose fields).
   std::map<std::size_t, engram::Transform> truth;
   for (std::size_t c = 0; c < lines.size(); ++c) {
-    truth[lines[c]] = corrected[c].T_world_laser * corrected[c].scan.T_robot_laser.inverse();
+    truth[lines[c]] = corrected[c].T_world_laser * raw[lines[c]].scan.T_robot_laser.inverse();
   }
   // A node's frame is the raw line frame_id - 1 (engram-map numbers a log's laser lines from 1);
   // between corrected lines the nearest one's pose and the wheels' motion since place it (the
