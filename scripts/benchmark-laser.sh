@@ -97,7 +97,8 @@ print("%s of %s sessions joined" % (j.get("connected_sessions", "?"), j.get("ses
   fi
   # The corrected logs of some buildings stamp every line alike: no duration then.
   local speed
-  speed=$(python3 -c "print('of %s s (%.0f×)' % ($seconds, $seconds / $wall) if $seconds > 0 else '(the log has no clock)')")
+  # ... or jump by years (infinite-corridor): no duration either.
+  speed=$(python3 -c "s = $seconds; print('of %s s (%.0f×)' % (s, s / $wall) if 0 < s < 1e6 else '(the log has no usable clock)')")
   echo "| $name | $mode${split:+ split at $split} | $consecutive | $long_range | $loops | $wall s $speed |" \
     | tee -a "$out/table.md"
   echo "$summary" > "$folder/summary.txt"
