@@ -118,17 +118,6 @@ std::optional<std::string> ScanOdometryOptions::validate() const {
   return icp.validate();
 }
 
-namespace {
-
-Transform planarTransform(double x, double y, double yaw) {
-  Transform transform = Transform::Identity();
-  transform.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  transform.translation() = Eigen::Vector3d(x, y, 0.0);
-  return transform;
-}
-
-}  // namespace
-
 struct ScanOdometry::Impl {
   ScanOdometryOptions options;
   std::deque<PlacedScan> keyframes;              // oldest first; empty before the first scan
@@ -175,18 +164,15 @@ struct ScanOdometry::Impl {
   // The keyframes' points in the newest one's frame, one per cell of the search grid
   // (mergeScans); a submap of one keyframe is its scan as it is.
   void rebuildSubmap() {
-    submap_points = keyframes.back().points;
-    if (keyframes.size() > 1) mergeKeyframes();
+    submap_points = keyframes.size() == 1
+                        ? keyframes.back().points
+                        : mergeScans({keyframes.begin(), keyframes.end()}, keyframes.back().pose,
+                                     options.search.resolution);
     submap_grid.reset();
     recovery.reset();
     const std::vector<Eigen::Vector2d> usable =
         usablePoints(submap_points, options.search.max_range);
     if (usable.size() >= 3) submap_grid.emplace(usable, options.search);
-  }
-
-  void mergeKeyframes() {
-    submap_points = mergeScans({keyframes.begin(), keyframes.end()}, keyframes.back().pose,
-                               options.search.resolution);
   }
 
   // The scan's registration against the submap, from `guess` (T_keyframe_scan).
@@ -383,7 +369,7 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
   const double elapsed = stamp - odometry.last_stamp;
   const double dt = elapsed > 0.0 && elapsed <= kMaxPredictionInterval ? elapsed : 0.0;
   const Eigen::Vector3d step = odometry.velocity * dt;
-  const Transform predicted = odometry.last_pose * planarTransform(step.x(), step.y(), step.z());
+  const Transform predicted = odometry.last_pose * makePlanarTransform(step.x(), step.y(), step.z());
   Transform motion = odometry.keyframePose().inverse() * predicted;
   result.covariance = wheelCovariance(motion);
   const std::vector<Eigen::Vector2f> points = robotFramePoints(scan, "scan");
@@ -408,9 +394,7 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
   // Rebuilt from (x, y, yaw), as every pose of this odometry: the keyframe's inverse (a
   // transpose) is exact only for an orthonormal rotation, and the prediction goes through it
   // and back, so that a rounding error would double with every keyframe.
-  const Eigen::Vector3d planar =
-      planarDifference(Transform::Identity(), odometry.keyframePose() * motion);
-  result.pose = planarTransform(planar.x(), planar.y(), planar.z());
+  result.pose = projectToPlane(odometry.keyframePose() * motion);
   if (result.registered) odometry.updateVelocity(stamp, result.pose);
   odometry.last_pose = result.pose;
   odometry.last_stamp = std::max(odometry.last_stamp, stamp);

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Geometry>
 #include <limits>
 #include <utility>
+
+#include <Eigen/Geometry>
 
 #include "engram/registration/branch_and_bound_matcher.hpp"
 #include "engram/registration/icp.hpp"
@@ -18,13 +18,8 @@ constexpr double kPi = 3.14159265358979323846;
 // The submap of a candidate: its scan and those of its neighbours up to this many links away
 // on each side (about 2 m of trajectory at engram-map's 0.5 m keyframes).
 constexpr int kSubmapHops = 2;
-// Another map's candidates searched per frame (by range histogram), and when two of their
-// matches are rivals: BranchAndBoundOptions' uniqueness test, across submaps.
+// Another map's candidates searched per frame (by range histogram).
 constexpr std::size_t kOtherMapCandidates = 3;
-const registration::BranchAndBoundOptions kUniqueness;
-const double kUniquenessRatio = kUniqueness.uniqueness_ratio;
-const double kDistinctTranslation = kUniqueness.distinct_translation;
-const double kDistinctRotation = kUniqueness.distinct_rotation;
 
 std::vector<Eigen::Vector2f> robotPoints(const LaserScan& scan) {
   std::vector<Eigen::Vector2f> points;
@@ -37,7 +32,13 @@ std::vector<Eigen::Vector2f> robotPoints(const LaserScan& scan) {
 
 ScanLoopSearch::ScanLoopSearch(const registration::RegistrationOptions& registration,
                                const LocalMapOptions& options)
-    : registration_(registration), options_(options) {}
+    : registration_(registration), options_(options) {
+  // At twice the cell of the correlative search: a quarter of the cells and half the
+  // rotations; ICP refines the pose.
+  search_.resolution = 2.0 * registration.correlative.resolution;
+  search_.max_range = registration.correlative.max_range;
+  search_.min_score = options.scan_loop_min_score;
+}
 
 void ScanLoopSearch::forget(const std::vector<NodeId>& ids) {
   for (const NodeId id : ids) descriptors_.erase(id);
@@ -116,18 +117,12 @@ std::optional<ScanLoopSearch::Match> ScanLoopSearch::match(const memory::Memory&
     const LaserScan& neighbour = scans.scanOf(id);
     if (!neighbour.empty()) placed.push_back({pose, robotPoints(neighbour)});
   }
-  const double cell = registration_.correlative.resolution;
-  const std::vector<Eigen::Vector2f> submap = registration::mergeScans(placed, Transform::Identity(), cell);
-  registration::BranchAndBoundOptions search;
-  // At twice the cell of the correlative search: a quarter of the cells and half the rotations;
-  // ICP refines the pose.
-  search.resolution = 2.0 * cell;
-  search.max_range = registration_.correlative.max_range;
-  search.min_score = options_.scan_loop_min_score;
+  const std::vector<Eigen::Vector2f> submap = registration::mergeScans(
+      placed, Transform::Identity(), registration_.correlative.resolution);
   if (submap.size() < 3) return std::nullopt;
   const std::vector<Eigen::Vector2f> points = robotPoints(scan);
   const std::optional<registration::CorrelativeMatch> found =
-      registration::BranchAndBoundMatcher(submap, search)
+      registration::BranchAndBoundMatcher(submap, search_)
           .match(points, guess, linear_window, angular_window);
   if (!found) return std::nullopt;
   // ICP from the match, node to candidate as every loop closure from the new node.
@@ -191,13 +186,15 @@ std::vector<Link> ScanLoopSearch::search(const memory::Memory& memory, ScanMatch
   std::sort(found.begin(), found.end(),
             [](const auto& a, const auto& b) { return a.first.score > b.first.score; });
   if (!found.empty()) {
+    // The matcher's own uniqueness test, across the candidates' submaps: a rival in another
+    // map, or at a distinct pose of the same map, scoring nearly as well.
     const bool aliased = std::any_of(found.begin() + 1, found.end(), [&](const auto& rival) {
+      if (rival.first.score < search_.uniqueness_ratio * found[0].first.score) return false;
       if (memory.node(rival.first.link.to)->map_id != memory.node(found[0].first.link.to)->map_id)
-        return rival.first.score >= kUniquenessRatio * found[0].first.score;
+        return true;
       const Transform offset = found[0].second.inverse() * rival.second;
-      const bool distinct = offset.translation().norm() > kDistinctTranslation ||
-                            Eigen::AngleAxisd(offset.linear()).angle() > kDistinctRotation;
-      return distinct && rival.first.score >= kUniquenessRatio * found[0].first.score;
+      return offset.translation().norm() > search_.distinct_translation ||
+             Eigen::AngleAxisd(offset.linear()).angle() > search_.distinct_rotation;
     });
     if (!aliased) links.push_back(found[0].first.link);
   }

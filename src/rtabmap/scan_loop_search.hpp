@@ -14,6 +14,7 @@
 #include "engram/core/sensor_data.hpp"
 #include "engram/local_map/local_map_options.hpp"
 #include "engram/memory/memory.hpp"
+#include "engram/registration/branch_and_bound_matcher.hpp"
 #include "engram/registration/node_registration.hpp"
 #include "local_map/proximity.hpp"
 #include "scan_matcher.hpp"
@@ -62,6 +63,7 @@ class ScanLoopSearch {
 
   registration::RegistrationOptions registration_;
   LocalMapOptions options_;
+  registration::BranchAndBoundOptions search_;  // the submaps' search
   std::map<NodeId, Descriptor> descriptors_;
 };
 
