@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include <Eigen/Geometry>
@@ -128,6 +129,24 @@ std::size_t BranchAndBoundMatcher::memoryBytes() const {
 std::optional<CorrelativeMatch> BranchAndBoundMatcher::match(
     const std::vector<Eigen::Vector2f>& scan, const Transform& guess, double linear_window,
     double angular_window) const {
+  return search(scan, guess, linear_window, angular_window, nullptr, 0.0);
+}
+
+std::optional<CorrelativeMatch> BranchAndBoundMatcher::matchNearest(
+    const std::vector<Eigen::Vector2f>& scan, const Transform& guess, double linear_window,
+    double angular_window, const Transform& prior, double rival_ratio) const {
+  if (!(rival_ratio > 0.0 && rival_ratio <= 1.0)) {
+    throw InvalidOptionsError("BranchAndBoundMatcher::matchNearest: rival_ratio " +
+                              std::to_string(rival_ratio) + " violated: in (0, 1]");
+  }
+  if (!prior.matrix().allFinite())
+    throw InvalidOptionsError("BranchAndBoundMatcher::matchNearest: the prior is not finite");
+  return search(scan, guess, linear_window, angular_window, &prior, rival_ratio);
+}
+
+std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
+    const std::vector<Eigen::Vector2f>& scan, const Transform& guess, double linear_window,
+    double angular_window, const Transform* prior, double rival_ratio) const {
   if (!(linear_window >= 0.0) || !std::isfinite(linear_window) || !(angular_window >= 0.0) ||
       !std::isfinite(angular_window)) {
     throw InvalidOptionsError("BranchAndBoundMatcher::match: window " +
@@ -204,16 +223,47 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::match(
     const double far_y = std::max(std::abs(offset.y()), std::abs(offset.y() + extent));
     return std::hypot(far_x, far_y) <= matcher.options.distinct_translation;
   };
-  bool second_pass = false;
+  // The nearest pass: the distance of a candidate's block to the prior (its nearest corner;
+  // a rotation counts as distinct_translation per distinct_rotation), and the nearest leaf so
+  // far at the rival score.
+  Eigen::Vector2d prior_uv = Eigen::Vector2d::Zero();
+  double prior_yaw = 0.0;
+  if (prior != nullptr) {
+    prior_uv = (prior->translation().head<2>() - t_guess) / r + Eigen::Vector2d::Constant(n);
+    prior_yaw = std::atan2(prior->linear()(1, 0), prior->linear()(0, 0));
+  }
+  const double metres_per_radian =
+      matcher.options.distinct_rotation > 0.0
+          ? matcher.options.distinct_translation / matcher.options.distinct_rotation
+          : 1.0;
+  const auto priorDistance2 = [&](const Candidate& candidate, int height) {
+    const double extent = (1 << height) - 1;
+    const double du = std::max({0.0, candidate.u - prior_uv.x(), prior_uv.x() - candidate.u - extent});
+    const double dv = std::max({0.0, candidate.v - prior_uv.y(), prior_uv.y() - candidate.v - extent});
+    const double turn = metres_per_radian *
+                        std::remainder(yaws[static_cast<std::size_t>(candidate.rotation)] -
+                                           prior_yaw, 2.0 * kPi);
+    return r * r * (du * du + dv * dv) + turn * turn;
+  };
+  double nearest = std::numeric_limits<double>::infinity();
+  enum class Pass { kBest, kRival, kNearest } pass = Pass::kBest;
   const auto search = [&](const auto& self, const std::vector<Candidate>& level,
                           int height) -> void {
     for (const Candidate& candidate : level) {
       if (rival || candidate.score <= best) return;  // sorted: no later one does better
-      if (second_pass && nearMatch(candidate, height)) continue;
-      if (height == 0) {
+      if (pass == Pass::kRival && nearMatch(candidate, height)) continue;
+      if (pass == Pass::kNearest) {
+        const double distance2 = priorDistance2(candidate, height);
+        if (distance2 >= nearest) continue;
+        if (height == 0) {
+          nearest = distance2;
+          found = candidate;
+          continue;
+        }
+      } else if (height == 0) {
         best = candidate.score;
-        (second_pass ? rival : found) = candidate;
-        if (second_pass) return;  // one distinct rival is enough
+        (pass == Pass::kRival ? rival : found) = candidate;
+        if (pass == Pass::kRival) return;  // one distinct rival is enough
         continue;
       }
       const int half = 1 << (height - 1);
@@ -232,10 +282,16 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::match(
   };
   search(search, candidates, top);
   if (!found) return std::nullopt;
-  if (matcher.options.uniqueness_ratio > 0.0) {
+  if (prior != nullptr) {
+    // Every pose that scores at least rival_ratio of the best is as good an explanation of
+    // the scan (a corridor a metre on): the one nearest to the prior.
+    pass = Pass::kNearest;
+    best = static_cast<float>(rival_ratio) * found->score - 1e-4F;
+    search(search, candidates, top);
+  } else if (matcher.options.uniqueness_ratio > 0.0) {
     // Aliasing (a symmetric corridor, two identical rooms): another pose, distinct from the
     // match, that explains the scan nearly as well makes the match no evidence of the place.
-    second_pass = true;
+    pass = Pass::kRival;
     const float match_score = best;
     best = static_cast<float>(matcher.options.uniqueness_ratio) * match_score;
     search(search, candidates, top);

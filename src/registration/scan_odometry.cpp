@@ -24,6 +24,10 @@ namespace {
 constexpr double kVelocityWindow = 0.5;
 constexpr double kMinimumVelocityBaseline = 0.05;
 constexpr double kMaxPredictionInterval = 1.0;
+// Two poses whose scores are within this ratio are as good as each other: the score of a pose
+// a quarter of a cell off the best, where a cell's kernel is exp(-d^2 / (2 r^2)):
+// exp(-(r / 4)^2 / (2 r^2)) = 0.97. The scan cannot place itself finer than that.
+constexpr double kRivalScoreRatio = 0.97;
 
 // A still robot's odometry still errs by the encoders' resolution: a floor that keeps the
 // covariance invertible (1 mm, 1 mrad, the plane constraint's).
@@ -196,7 +200,7 @@ struct ScanOdometry::Impl {
   // Scans only, when the search around the prediction did not find the scan: the branch and
   // bound over the recovery window (its matcher built once per submap, when first needed).
   RegistrationResult recoverOnSubmap(const std::vector<Eigen::Vector2f>& points,
-                                     const Transform& guess) {
+                                     const Transform& guess, const Transform& prior) {
     RegistrationResult result;
     result.status = RegistrationStatus::kTooFewCorrespondences;
     result.message = "recovery search: no pose within the recovery window explains "
@@ -214,10 +218,40 @@ struct ScanOdometry::Impl {
       search.uniqueness_ratio = 0.0;  // the odometry needs the best pose, aliased or not
       recovery.emplace(submap_points, search);
     }
-    const std::optional<CorrelativeMatch> match = recovery->match(
-        points, guess, options.recovery_linear_window, options.recovery_angular_window);
+    // Of the poses the scan cannot tell apart from the best, the prediction's nearest.
+    const std::optional<CorrelativeMatch> match =
+        recovery->matchNearest(points, guess, options.recovery_linear_window,
+                               options.recovery_angular_window, prior, kRivalScoreRatio);
     if (!match) return result;
     return registerCropped(points, match->transform);
+  }
+
+  // Whether the recovery's registration replaces the one around the prediction: when that one
+  // failed, or when the recovery's pose explains clearly more of the scan. Within
+  // kRivalScoreRatio of each other the scan cannot tell the two poses apart (a corridor that
+  // looks the same a metre on, a room turned by 90 degrees): the prediction then decides.
+  bool prefer(const RegistrationResult& recovered, const RegistrationResult& predicted,
+              const std::vector<Eigen::Vector2f>& points) const {
+    if (!recovered.accepted()) return false;
+    if (!predicted.accepted()) return true;
+    return fineScore(points, predicted.transform) <
+           kRivalScoreRatio * fineScore(points, recovered.transform);
+  }
+
+  // The mean kernel value of the scan's points at `pose` on the submap's grid (the correlative
+  // search's score), the same measure for poses found by either search.
+  double fineScore(const std::vector<Eigen::Vector2f>& points, const Transform& pose) const {
+    if (!submap_grid) return 0.0;
+    const Eigen::Vector3d xyt = planarDifference(Transform::Identity(), pose);
+    const Eigen::Rotation2Dd rotation(xyt.z());
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (const Eigen::Vector2d& point : usablePoints(points, options.search.max_range)) {
+      const Eigen::Vector2d placed = rotation * point + xyt.head<2>();
+      sum += submap_grid->fine(submap_grid->cellX(placed.x()), submap_grid->cellY(placed.y()));
+      ++count;
+    }
+    return count == 0 ? 0.0 : sum / static_cast<double>(count);
   }
 
   // ICP of the scan on the part of the submap it sees from `guess` (cropToScan: within the
@@ -320,18 +354,41 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   // As without wheels, the wider search when the narrow one may have missed the scan (a poor
   // match, its best pose on the window's edge, a registration the wheels reject); its result
   // is gated by the wheels as well.
+  bool overrules_wheels = false;
   if (!fused || !match || match->score < odometry.options.min_match_score ||
       odometry.onWindowEdge(wheel_motion, match->transform)) {
-    RegistrationResult recovered = odometry.recoverOnSubmap(points, wheel_motion);
+    RegistrationResult recovered = odometry.recoverOnSubmap(points, wheel_motion, wheel_motion);
     if (std::optional<FusedMotion> recovered_fused = fuse(recovered)) {
       fused = recovered_fused;
       registration = std::move(recovered);
+    } else if (!fused && odometry.prefer(recovered, registration, points)) {
+      registration = std::move(recovered);
+    }
+    // The wheels err beyond their error model too (a log whose odometry counts reversing as
+    // driving forward, a slip, a robot pushed): a registration they reject still stands unless
+    // the scan, refined from the wheels' own pose, agrees with them or cannot tell. Along a
+    // corridor ICP from the wheels' pose finds the motion along it unconstrained (degenerate),
+    // and the wheels decide what the searches' grids, whose points sample the walls from the
+    // keyframe's pose, would slide back to the keyframe; in a room it converges where the
+    // scan is.
+    if (!fused && registration.accepted()) {
+      RegistrationResult from_wheels = odometry.registerCropped(points, wheel_motion);
+      if (std::optional<FusedMotion> agreed = fuse(from_wheels)) {
+        fused = agreed;
+        registration = std::move(from_wheels);
+      } else {
+        overrules_wheels = from_wheels.status != RegistrationStatus::kDegenerate;
+      }
     }
   }
   if (registration.accepted()) {
     if (fused) {
       motion = fused->motion;
       result.covariance = fused->covariance;
+      result.registered = true;
+    } else if (overrules_wheels) {
+      motion = registration.transform;
+      result.covariance = registration.information.inverse();
       result.registered = true;
     } else {
       result.message =
@@ -364,10 +421,12 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
     result.keyframe = true;
     return result;
   }
-  // A gap longer than kMaxPredictionInterval (or a clock that runs backwards) says nothing
-  // of the motion: the prediction is then the last pose, and the recovery window must hold it.
+  // The constant-velocity prediction, over any gap: a robot keeps moving as it did (a log
+  // subsampled to a scan per metre keeps stepping a metre). Over a gap longer than
+  // kMaxPredictionInterval (or a clock that runs backwards) it may as well have stopped: the
+  // recovery window is then centred on the last pose, so that it holds both.
   const double elapsed = stamp - odometry.last_stamp;
-  const double dt = elapsed > 0.0 && elapsed <= kMaxPredictionInterval ? elapsed : 0.0;
+  const double dt = elapsed > 0.0 ? elapsed : 0.0;
   const Eigen::Vector3d step = odometry.velocity * dt;
   const Transform predicted = odometry.last_pose * makePlanarTransform(step.x(), step.y(), step.z());
   Transform motion = odometry.keyframePose().inverse() * predicted;
@@ -377,12 +436,14 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
   RegistrationResult registration = odometry.registerToSubmap(points, motion, &match);
   // The wider search when the narrow one may have missed the scan: no motion known (no clock,
   // a gap), a poor match, or a best pose on the window's edge (the optimum may lie beyond).
-  const bool blind = dt == 0.0;
+  const bool blind = dt == 0.0 || dt > kMaxPredictionInterval;
   const bool poor = !registration.accepted() || !match ||
                     match->score < odometry.options.min_match_score;
   if (blind || poor || (match && odometry.onWindowEdge(motion, match->transform))) {
-    RegistrationResult recovered = odometry.recoverOnSubmap(points, motion);
-    if (recovered.accepted() || !registration.accepted()) registration = std::move(recovered);
+    const Transform centre =
+        blind ? odometry.keyframePose().inverse() * odometry.last_pose : motion;
+    RegistrationResult recovered = odometry.recoverOnSubmap(points, centre, motion);
+    if (odometry.prefer(recovered, registration, points)) registration = std::move(recovered);
   }
   if (registration.accepted()) {
     motion = registration.transform;

@@ -141,5 +141,65 @@ TEST(BranchAndBoundMatcher, RefusesAScanOfAnotherPlace) {
                    .has_value());
 }
 
+// The returns at `origin` (x, y) of two parallel walls, 2 m apart and 60 m long: a corridor that
+// looks the same a metre on, beyond the scan's 30 m reach.
+std::vector<Eigen::Vector2f> corridorPoints(double x, double y) {
+  const std::vector<testing::Segment> walls = {{{-30.0, 0.0}, {30.0, 0.0}},
+                                               {{-30.0, 2.0}, {30.0, 2.0}}};
+  std::vector<Eigen::Vector2f> scan;
+  for (int beam = 0; beam < 360; ++beam) {
+    const double angle = -M_PI + beam * M_PI / 180.0;
+    const double range = testing::castRay(walls, Eigen::Vector2d(x, y),
+                                          Eigen::Vector2d(std::cos(angle), std::sin(angle)));
+    if (std::isfinite(range) && range < 20.0) {
+      scan.emplace_back(static_cast<float>(range * std::cos(angle)),
+                        static_cast<float>(range * std::sin(angle)));
+    }
+  }
+  return scan;
+}
+
+TEST(BranchAndBoundMatcher, AmongPosesTheScanCannotTellApartTheNearestToThePriorIsReturned) {
+  // The submap's walls (densely sampled, as a submap merged from many scans is) seen from
+  // (0, 1), the scan 1 m down the corridor: every pose along it scores alike, and the prior
+  // (where the robot's motion puts the scan) decides.
+  std::vector<Eigen::Vector2f> walls;
+  for (double x = -25.0; x <= 25.0; x += 0.02) {
+    walls.emplace_back(static_cast<float>(x), -1.0F);
+    walls.emplace_back(static_cast<float>(x), 1.0F);
+  }
+  const BranchAndBoundMatcher matcher(walls);
+  const std::vector<Eigen::Vector2f> scan = corridorPoints(1.0, 1.0);
+  for (const double prior_x : {-1.2, 0.0, 1.0, 1.6}) {
+    const std::optional<CorrelativeMatch> found =
+        matcher.matchNearest(scan, Transform::Identity(), 2.0, 0.5,
+                             makePlanarTransform(prior_x, 0.0, 0.0), 0.97);
+    ASSERT_TRUE(found.has_value()) << prior_x;
+    EXPECT_NEAR(found->transform.translation().x(), prior_x, 0.06) << prior_x;
+    // Across the corridor and in heading the scan is exact.
+    EXPECT_NEAR(found->transform.translation().y(), 0.0, 0.06) << prior_x;
+    EXPECT_NEAR(std::atan2(found->transform.linear()(1, 0), found->transform.linear()(0, 0)),
+                0.0, 0.02) << prior_x;
+  }
+  EXPECT_THROW(matcher.matchNearest(scan, Transform::Identity(), 2.0, 0.5,
+                                    Transform::Identity(), 0.0),
+               InvalidOptionsError);
+}
+
+TEST(BranchAndBoundMatcher, APriorDoesNotMoveAPoseTheScanDetermines) {
+  // In the room the scan fits one pose: a prior a metre and 20 degrees off changes nothing.
+  const Transform origin = makePlanarTransform(1.5, 1.5, 0.0);
+  const BranchAndBoundMatcher matcher(roomSubmap(origin));
+  const Transform truth = origin.inverse() * makePlanarTransform(3.0, 2.0, 0.4);
+  const std::vector<Eigen::Vector2f> scan = roomPoints(origin * truth, 11);
+  const Transform prior = truth * makePlanarTransform(1.0, -0.5, -20.0 * kDegree);
+  const std::optional<CorrelativeMatch> nearest =
+      matcher.matchNearest(scan, prior, 2.0, 45.0 * kDegree, prior, 0.97);
+  ASSERT_TRUE(nearest.has_value());
+  const Transform error = truth.inverse() * nearest->transform;
+  EXPECT_LT(error.translation().norm(), 0.1);
+  EXPECT_LT(Eigen::AngleAxisd(error.linear()).angle(), 2.0 * kDegree);
+}
+
 }  // namespace
 }  // namespace engram::registration

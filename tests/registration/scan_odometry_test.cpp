@@ -462,26 +462,53 @@ TEST(FuseMotion, IsTheInformationWeightedMeanWithinTheGate) {
   EXPECT_NEAR(toPlanarVector(motion.inverse() * trusted->motion).x(), 0.01 * 100.0 / 101.0, 1e-9);
 }
 
-TEST(ScanOdometry, ARegistrationThatDisagreesWithTheWheelsIsRejected) {
+TEST(ScanOdometry, AScanThatClearlyContradictsTheWheelsOverrulesThem) {
   // The wheels say 40 cm forward (10 % of it is their standard deviation), the scans say the
-  // robot stayed: 10 sigma, beyond the gate.
+  // robot stayed: 10 sigma, beyond the gate, so nothing is fused. In the room the scan fits
+  // one pose only, and the wheels' pose explains it far worse: the wheels are wrong (a log
+  // that counts reversing as driving forward, a slip), and the registration stands alone.
   const Transform start = makePlanarTransform(1.5, 1.5, 0.0);
   const Transform wheel = start * makePlanarTransform(0.4, 0.0, 0.0);
-  ScanOdometryOptions options;
-  ScanOdometry odometry(options);
+  ScanOdometry odometry;
   odometry.track(laserScan(start, 1), start);
-  const ScanOdometryPose gated = odometry.track(laserScan(start, 2), wheel);
-  EXPECT_FALSE(gated.registered);
-  EXPECT_NE(gated.message.find("consistency_gate"), std::string::npos) << gated.message;
-  EXPECT_TRUE(gated.pose.isApprox(wheel, 1e-9));
-  EXPECT_TRUE(gated.covariance.isApprox(odometry.wheelCovariance(start.inverse() * wheel), 1e-12));
-  // Without the gate the same scans are registered, where the robot is.
-  options.consistency_gate = 1e9;
-  ScanOdometry ungated(options);
-  ungated.track(laserScan(start, 1), start);
-  const ScanOdometryPose registered = ungated.track(laserScan(start, 2), wheel);
-  ASSERT_TRUE(registered.registered) << registered.message;
-  EXPECT_LT((start.inverse() * registered.pose).translation().norm(), 0.05);
+  const ScanOdometryPose overruled = odometry.track(laserScan(start, 2), wheel);
+  ASSERT_TRUE(overruled.registered) << overruled.message;
+  EXPECT_LT((start.inverse() * overruled.pose).translation().norm(), 0.05);
+  EXPECT_TRUE(isPositiveDefinite(overruled.covariance));
+  EXPECT_LT(overruled.covariance(0, 0), odometry.wheelCovariance(start.inverse() * wheel)(0, 0))
+      << "the registration's covariance, not the wheels'";
+}
+
+// A 360-beam scan, within 15 m, of two parallel walls 2 m apart and 60 m long, from their
+// middle: the same from anywhere along the corridor, its points where the beams hit.
+LaserScan corridorScan() {
+  const std::vector<testing::Segment> walls = {{{-30.0, -1.0}, {30.0, -1.0}},
+                                               {{-30.0, 1.0}, {30.0, 1.0}}};
+  LaserScan scan;
+  for (int beam = 0; beam < 360; ++beam) {
+    const double angle = -M_PI + beam * M_PI / 180.0;
+    const double range = testing::castRay(walls, Eigen::Vector2d::Zero(),
+                                          Eigen::Vector2d(std::cos(angle), std::sin(angle)));
+    if (std::isfinite(range) && range < 15.0) {
+      scan.points.emplace_back(static_cast<float>(range * std::cos(angle)),
+                               static_cast<float>(range * std::sin(angle)));
+    }
+  }
+  return scan;
+}
+
+TEST(ScanOdometry, InACorridorTheWheelsDecideWhatTheScanCannotSee) {
+  // The scans cannot see the 40 cm the wheels say the robot moved down the corridor (nor
+  // that it stayed). The searches' grids sample the walls where the keyframe's beams hit
+  // them and slide the scan back onto those points, 10 sigma from the wheels; ICP from the
+  // wheels' pose finds the motion along the corridor unconstrained: the wheels' pose stands.
+  const Transform wheel = makePlanarTransform(0.4, 0.0, 0.0);
+  ScanOdometry odometry;
+  odometry.track(corridorScan(), Transform::Identity());
+  const ScanOdometryPose tracked = odometry.track(corridorScan(), wheel);
+  EXPECT_FALSE(tracked.registered);
+  EXPECT_NE(tracked.message.find("consistency_gate"), std::string::npos) << tracked.message;
+  EXPECT_TRUE(tracked.pose.isApprox(wheel, 1e-9));
 }
 
 TEST(ScanOdometry, AFailedRegistrationFallsBackOnTheWheelOdometry) {

@@ -72,10 +72,26 @@ class ENGRAM_EXPORT BranchAndBoundMatcher {
                                         const Transform& guess, double linear_window,
                                         double angular_window) const;
 
+  /// The pose nearest to `prior` (T_submap_scan; a rotation counts distinct_translation per
+  /// distinct_rotation) among the poses of the window that score at least `rival_ratio` of
+  /// the best one, when that reaches min_score: the scan cannot tell such poses apart (a
+  /// corridor that looks the same a metre on), so the prior decides; no uniqueness test.
+  /// std::nullopt as match(). Throws InvalidOptionsError as match(), for `rival_ratio`
+  /// outside (0, 1] and a prior that is not finite.
+  std::optional<CorrelativeMatch> matchNearest(const std::vector<Eigen::Vector2f>& scan,
+                                               const Transform& guess, double linear_window,
+                                               double angular_window, const Transform& prior,
+                                               double rival_ratio) const;
+
   /// Bytes held by the grid pyramid.
   std::size_t memoryBytes() const;
 
  private:
+  std::optional<CorrelativeMatch> search(const std::vector<Eigen::Vector2f>& scan,
+                                         const Transform& guess, double linear_window,
+                                         double angular_window, const Transform* prior,
+                                         double rival_ratio) const;
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -49,17 +49,20 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   /// the scans of the last metres agree with each other, and the error grows only as the
   /// submap moves on. 1: the last keyframe alone.
   int submap_keyframes = 10;
-  /// A scan whose search around the prediction (or the wheels' motion) explains less than this share of
-  /// it (the correlative match's score), whose best pose lies on the search window's edge,
-  /// whose ICP fails, or that has no prediction (no clock, a gap over 1 s) is searched again by
-  /// branch and bound over the recovery window, for its best pose there, which ICP then
-  /// accepts or not (with wheels: and the gate; (0, 1]; default 0.6, as LocalMapOptions::
-  /// scan_loop_min_score). Without
-  /// wheels nothing bounds the motion between two scans: a handheld turn, a clock that stamps
-  /// scans alike, or a log subsampled to about a metre and tens of degrees between scans (the
-  /// benchmark's corrected logs).
+  /// A scan whose search around the prediction (or the wheels' motion) explains less than
+  /// this share of it (the correlative match's score), whose best pose lies on the search
+  /// window's edge, whose ICP fails, or whose prediction is uncertain (no clock, a gap over
+  /// 1 s) is searched again by branch and bound over the recovery window ((0, 1]; default 0.6,
+  /// as LocalMapOptions::scan_loop_min_score). Of the poses there that score within 3 % of the
+  /// best (the scan cannot tell them apart: a corridor that looks the same a metre on), the
+  /// one nearest to the prediction (or the wheels' motion) starts ICP; the recovered pose
+  /// replaces the one found around the prediction only when it scores clearly (3 %) higher.
+  /// Without wheels nothing bounds the motion between two scans: a handheld turn, a clock
+  /// that stamps scans alike, or a log subsampled to about a metre and tens of degrees between
+  /// scans (the benchmark's corrected logs).
   double min_match_score = 0.6;
-  /// The recovery window around the prediction, metres on x and y (>= 0; default 2) ...
+  /// The recovery window, metres on x and y (>= 0; default 2): around the prediction, or
+  /// around the last pose when the prediction is uncertain (the robot may have stopped) ...
   double recovery_linear_window = 2.0;
   /// ... and radians ([0, pi]; default pi / 2).
   double recovery_angular_window = 1.5707963267948966;
@@ -127,8 +130,9 @@ class ENGRAM_EXPORT ScanOdometry {
 
   /// Tracks `scan` from the scans alone (a robot without wheel odometry: a handheld or legged
   /// lidar, or a log whose odometry is not the robot's), taken at `stamp` (seconds). The guess
-  /// is the constant-velocity prediction: the motion of the last two scans, per second, over
-  /// the time since the last one. An accepted registration is kept as it is (nothing to gate
+  /// is the constant-velocity prediction: the motion of the last registered scans (over half
+  /// a second), per second, over the time since the last one, however long (a log subsampled
+  /// to a scan per metre keeps stepping a metre). An accepted registration is kept as it is (nothing to gate
   /// it against; its covariance is the registration's); a rejected one leaves the scan at the
   /// prediction, with the covariance of the error model over the predicted motion. The first
   /// scan is placed at the identity. One object tracks with wheels or without, not both:
