@@ -71,13 +71,27 @@ struct BranchAndBoundMatcher::Impl {
                  [static_cast<std::size_t>(y) * grid->width() + x];
   }
 
+  // The scan's cells at each rotation for the translation steps (0, 0); the points whose
+  // cells stay within the grid for every translation step of the window are kept by their
+  // row-major index (summed without bounds checks), the others by point.
+  struct ScanCells {
+    std::size_t count = 0;
+    std::vector<int> x, y;                          // [rotation * count + point]
+    std::vector<std::vector<std::size_t>> inside;   // [rotation]: row-major indices
+    std::vector<std::vector<std::size_t>> border;   // [rotation]: points
+  };
+
   // The scan's score at height `height` for the translation steps (u, v) of `rotation`.
-  float score(int height, const std::vector<int>& cell_x, const std::vector<int>& cell_y,
-              std::size_t count, const Candidate& candidate) const {
-    const std::size_t base = static_cast<std::size_t>(candidate.rotation) * count;
+  float score(int height, const ScanCells& cells, const Candidate& candidate) const {
+    const std::vector<float>& level = levels[static_cast<std::size_t>(height)];
+    const std::size_t k = static_cast<std::size_t>(candidate.rotation);
+    const std::size_t offset =
+        static_cast<std::size_t>(candidate.v) * grid->width() + candidate.u;
     float sum = 0.0F;
-    for (std::size_t p = 0; p < count; ++p)
-      sum += at(height, cell_x[base + p] + candidate.u, cell_y[base + p] + candidate.v);
+    for (const std::size_t index : cells.inside[k]) sum += level[index + offset];
+    const std::size_t base = k * cells.count;
+    for (const std::size_t p : cells.border[k])
+      sum += at(height, cells.x[base + p] + candidate.u, cells.y[base + p] + candidate.v);
     return sum;
   }
 };
@@ -178,14 +192,26 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
   const int n = static_cast<int>(std::floor(linear_window / r));
   const int side = 2 * n + 1;  // translation steps per axis, u in [0, side) for -n .. n
   const std::size_t count = points.size();
-  std::vector<int> cell_x(yaws.size() * count), cell_y(yaws.size() * count);
+  Impl::ScanCells cells;
+  cells.count = count;
+  cells.x.resize(yaws.size() * count);
+  cells.y.resize(yaws.size() * count);
+  cells.inside.resize(yaws.size());
+  cells.border.resize(yaws.size());
+  const int width = matcher.grid->width(), height_cells = matcher.grid->height();
   for (std::size_t k = 0; k < yaws.size(); ++k) {
     const Eigen::Rotation2Dd rotation(yaws[k]);
     for (std::size_t p = 0; p < count; ++p) {
       const Eigen::Vector2d moved =
           rotation * points[p] + t_guess - Eigen::Vector2d::Constant(n * r);
-      cell_x[k * count + p] = matcher.grid->cellX(moved.x());
-      cell_y[k * count + p] = matcher.grid->cellY(moved.y());
+      const int x = matcher.grid->cellX(moved.x()), y = matcher.grid->cellY(moved.y());
+      cells.x[k * count + p] = x;
+      cells.y[k * count + p] = y;
+      if (x >= 0 && y >= 0 && x + side <= width && y + side <= height_cells) {
+        cells.inside[k].push_back(static_cast<std::size_t>(y) * width + x);
+      } else {
+        cells.border[k].push_back(p);
+      }
     }
   }
   // The coarsest candidates, then depth first, best bound first (Hess et al. 2016, Alg. 3).
@@ -196,7 +222,7 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
     for (int u = 0; u < side; u += block) {
       for (int v = 0; v < side; v += block) {
         Candidate candidate{0.0F, static_cast<int>(k), u, v};
-        candidate.score = matcher.score(top, cell_x, cell_y, count, candidate);
+        candidate.score = matcher.score(top, cells, candidate);
         candidates.push_back(candidate);
       }
     }
@@ -272,7 +298,7 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
         for (const int dv : {0, half}) {
           Candidate child{0.0F, candidate.rotation, candidate.u + du, candidate.v + dv};
           if (child.u >= side || child.v >= side) continue;
-          child.score = matcher.score(height - 1, cell_x, cell_y, count, child);
+          child.score = matcher.score(height - 1, cells, child);
           children.push_back(child);
         }
       }

@@ -134,25 +134,51 @@ CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,
     yaws.push_back(yaw_guess - offset);
     if (k > 0) yaws.push_back(yaw_guess + offset);
   }
-  // Cells of each point at each rotation, for the translation -n, -n on both axes.
+  // Cells of each point at each rotation, for the translation -n, -n on both axes. The points
+  // whose cells stay within the grid for every translation of the window are summed by their
+  // row-major index without bounds checks (most of them: the grid has room around the
+  // submap); the others cell by cell.
   const std::size_t count = to_points.size();
+  const int width = grid.width(), height = grid.height();
   std::vector<int> cell_x(yaws.size() * count), cell_y(yaws.size() * count);
-  std::vector<Block> blocks;
+  std::vector<std::vector<std::size_t>> inside(yaws.size());
+  std::vector<std::vector<std::size_t>> border(yaws.size());  // point indices
   for (std::size_t k = 0; k < yaws.size(); ++k) {
     const Eigen::Rotation2Dd rotation(yaws[k]);
     for (std::size_t p = 0; p < count; ++p) {
       const Eigen::Vector2d moved =
           rotation * to_points[p] + t_guess - Eigen::Vector2d::Constant(n * r);
-      cell_x[k * count + p] = grid.cellX(moved.x());
-      cell_y[k * count + p] = grid.cellY(moved.y());
-    }
-    for (int u = 0; u < side; u += f) {
-      for (int v = 0; v < side; v += f) {
-        double bound = 0.0;
-        for (std::size_t p = 0; p < count; ++p)
-          bound += grid.coarse(cell_x[k * count + p] + u, cell_y[k * count + p] + v);
-        blocks.push_back({bound, static_cast<int>(k), u, v});
+      const int x = grid.cellX(moved.x()), y = grid.cellY(moved.y());
+      cell_x[k * count + p] = x;
+      cell_y[k * count + p] = y;
+      if (x >= 0 && y >= 0 && x + side <= width && y + side <= height) {
+        inside[k].push_back(static_cast<std::size_t>(y) * width + x);
+      } else {
+        border[k].push_back(p);
       }
+    }
+  }
+  const std::vector<float>& coarse = grid.coarseCells();
+  ENGRAM_CHECK(!coarse.empty(), "searchCorrelationGrid: the grid was built without its coarse cells");
+  const std::vector<float>& fine = grid.fineCells();
+  // The sum over the points of `cells` (coarse or fine) at translation step (u, v).
+  const auto sum = [&](const std::vector<float>& cells, bool is_coarse, std::size_t k, int u,
+                       int v) {
+    const std::size_t offset = static_cast<std::size_t>(v) * width + u;
+    double total = 0.0;
+    for (const std::size_t index : inside[k]) total += cells[index + offset];
+    const std::size_t base = k * count;
+    for (const std::size_t p : border[k]) {
+      const int x = cell_x[base + p] + u, y = cell_y[base + p] + v;
+      total += is_coarse ? grid.coarse(x, y) : grid.fine(x, y);
+    }
+    return total;
+  };
+  std::vector<Block> blocks;
+  for (std::size_t k = 0; k < yaws.size(); ++k) {
+    for (int u = 0; u < side; u += f) {
+      for (int v = 0; v < side; v += f)
+        blocks.push_back({sum(coarse, true, k, u, v), static_cast<int>(k), u, v});
     }
   }
   std::stable_sort(blocks.begin(), blocks.end(),
@@ -162,12 +188,10 @@ CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,
   int best_rotation = 0, best_u = n, best_v = n;
   for (const Block& block : blocks) {
     if (block.bound <= best) break;  // no translation of this or any later block does better
-    const std::size_t base = static_cast<std::size_t>(block.rotation) * count;
+    const std::size_t k = static_cast<std::size_t>(block.rotation);
     for (int u = block.u; u < std::min(side, block.u + f); ++u) {
       for (int v = block.v; v < std::min(side, block.v + f); ++v) {
-        double score = 0.0;
-        for (std::size_t p = 0; p < count; ++p)
-          score += grid.fine(cell_x[base + p] + u, cell_y[base + p] + v);
+        const double score = sum(fine, false, k, u, v);
         if (score > best) {
           best = score;
           best_rotation = block.rotation;

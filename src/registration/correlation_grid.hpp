@@ -40,6 +40,8 @@ class CorrelationGrid {
   int height() const { return height_; }
   /// The finest cells, row-major (y * width + x).
   const std::vector<float>& fineCells() const { return fine_; }
+  /// The coarse cells, row-major; empty when built without them.
+  const std::vector<float>& coarseCells() const { return coarse_; }
   /// out(x, y) = max of fine over the cells x .. x + k - 1, y .. y + k - 1 (1 <= k <=
   /// coarseFactor(): the padding makes 0 outside exact), row-major.
   std::vector<float> blockMaximum(int k) const;
