@@ -365,19 +365,24 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
       registration = std::move(recovered);
     }
     // The wheels err beyond their error model too (a log whose odometry counts reversing as
-    // driving forward, a slip, a robot pushed): a registration they reject still stands unless
-    // the scan, refined from the wheels' own pose, agrees with them or cannot tell. Along a
-    // corridor ICP from the wheels' pose finds the motion along it unconstrained (degenerate),
-    // and the wheels decide what the searches' grids, whose points sample the walls from the
-    // keyframe's pose, would slide back to the keyframe; in a room it converges where the
-    // scan is.
+    // driving forward, a slip, a robot pushed): a registration they reject still stands when
+    // the scan is clear about it. It must explain min_match_score of the scan, clearly more
+    // than the wheels' pose does (kRivalScoreRatio), and ICP from the wheels' own pose must
+    // neither agree with them nor find the motion unconstrained. Along a corridor that ICP is
+    // degenerate, and the wheels decide what the searches' grids, whose points sample the
+    // walls from the keyframe's pose, would slide back to the keyframe; a scan that explains
+    // little (a short-range laser in a crowd: fr-clinic) never overrules them.
     if (!fused && registration.accepted()) {
       RegistrationResult from_wheels = odometry.registerCropped(points, wheel_motion);
       if (std::optional<FusedMotion> agreed = fuse(from_wheels)) {
         fused = agreed;
         registration = std::move(from_wheels);
       } else {
-        overrules_wheels = from_wheels.status != RegistrationStatus::kDegenerate;
+        const double registered_score = odometry.fineScore(points, registration.transform);
+        overrules_wheels =
+            from_wheels.status != RegistrationStatus::kDegenerate &&
+            registered_score >= odometry.options.min_match_score &&
+            odometry.fineScore(points, wheel_motion) < kRivalScoreRatio * registered_score;
       }
     }
   }
