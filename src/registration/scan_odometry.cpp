@@ -24,6 +24,7 @@ namespace {
 constexpr double kVelocityWindow = 0.5;
 constexpr double kMinimumVelocityBaseline = 0.05;
 constexpr double kMaxPredictionInterval = 1.0;
+constexpr double kPi = 3.14159265358979323846;
 // Two poses whose scores are within this ratio are as good as each other: the score of a pose
 // a quarter of a cell off the best, where a cell's kernel is exp(-d^2 / (2 r^2)):
 // exp(-(r / 4)^2 / (2 r^2)) = 0.97. The scan cannot place itself finer than that.
@@ -136,6 +137,7 @@ struct ScanOdometry::Impl {
   // in the last scan's frame).
   Transform last_pose = Transform::Identity();
   double last_stamp = 0.0;
+  Eigen::Vector3d last_step = Eigen::Vector3d::Zero();  // x, y, yaw: the last scan's motion
   std::deque<std::pair<double, Transform>> recent;
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
 
@@ -201,6 +203,13 @@ struct ScanOdometry::Impl {
   // bound over the recovery window (its matcher built once per submap, when first needed).
   RegistrationResult recoverOnSubmap(const std::vector<Eigen::Vector2f>& points,
                                      const Transform& guess, const Transform& prior) {
+    return recoverOnSubmap(points, guess, prior, options.recovery_linear_window,
+                           options.recovery_angular_window);
+  }
+
+  RegistrationResult recoverOnSubmap(const std::vector<Eigen::Vector2f>& points,
+                                     const Transform& guess, const Transform& prior,
+                                     double linear_window, double angular_window) {
     RegistrationResult result;
     result.status = RegistrationStatus::kTooFewCorrespondences;
     result.message = "recovery search: no pose within the recovery window explains "
@@ -220,8 +229,8 @@ struct ScanOdometry::Impl {
     }
     // Of the poses the scan cannot tell apart from the best, the prediction's nearest.
     const std::optional<CorrelativeMatch> match =
-        recovery->matchNearest(points, guess, options.recovery_linear_window,
-                               options.recovery_angular_window, prior, kRivalScoreRatio);
+        recovery->matchNearest(points, guess, linear_window, angular_window, prior,
+                               kRivalScoreRatio);
     if (!match) return result;
     return registerCropped(points, match->transform);
   }
@@ -308,6 +317,7 @@ void ScanOdometry::reset() {
   impl_->recovery.reset();
   impl_->recent.clear();
   impl_->velocity.setZero();
+  impl_->last_step.setZero();
 }
 
 Matrix6d ScanOdometry::wheelCovariance(const Transform& motion) const {
@@ -422,32 +432,50 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
     odometry.last_stamp = stamp;
     odometry.recent.assign(1, {stamp, Transform::Identity()});
     odometry.velocity.setZero();
+    odometry.last_step.setZero();
     result.covariance = wheelCovariance(Transform::Identity());
     result.keyframe = true;
     return result;
   }
   // The constant-velocity prediction, over any gap: a robot keeps moving as it did (a log
-  // subsampled to a scan per metre keeps stepping a metre). Over a gap longer than
-  // kMaxPredictionInterval (or a clock that runs backwards) it may as well have stopped: the
-  // recovery window is then centred on the last pose, so that it holds both.
+  // subsampled to a scan per metre keeps stepping a metre). A log without a clock (every line
+  // stamped alike, or a clock that runs backwards) has the scans for its clock: the motion
+  // of the last scan, once per scan.
   const double elapsed = stamp - odometry.last_stamp;
-  const double dt = elapsed > 0.0 ? elapsed : 0.0;
-  const Eigen::Vector3d step = odometry.velocity * dt;
+  const bool clocked = elapsed > 0.0;
+  const Eigen::Vector3d step = clocked ? Eigen::Vector3d(odometry.velocity * elapsed)
+                                       : odometry.last_step;
   const Transform predicted = odometry.last_pose * makePlanarTransform(step.x(), step.y(), step.z());
   Transform motion = odometry.keyframePose().inverse() * predicted;
   result.covariance = wheelCovariance(motion);
   const std::vector<Eigen::Vector2f> points = robotFramePoints(scan, "scan");
   std::optional<CorrelativeMatch> match;
   RegistrationResult registration = odometry.registerToSubmap(points, motion, &match);
-  // The wider search when the narrow one may have missed the scan: no motion known (no clock,
-  // a gap), a poor match, or a best pose on the window's edge (the optimum may lie beyond).
-  const bool blind = dt == 0.0 || dt > kMaxPredictionInterval;
+  // The wider search when the narrow one may have missed the scan: an uncertain prediction
+  // (no clock, a gap over kMaxPredictionInterval), a poor match, or a best pose on the
+  // window's edge (the optimum may lie beyond).
+  const bool blind = !clocked || elapsed > kMaxPredictionInterval;
   const bool poor = !registration.accepted() || !match ||
                     match->score < odometry.options.min_match_score;
   if (blind || poor || (match && odometry.onWindowEdge(motion, match->transform))) {
-    const Transform centre =
-        blind ? odometry.keyframePose().inverse() * odometry.last_pose : motion;
-    RegistrationResult recovered = odometry.recoverOnSubmap(points, centre, motion);
+    RegistrationResult recovered;
+    if (!clocked) {
+      // The robot may have gone on or stopped: the window holds the last pose and the
+      // prediction (one scan's motion), with the recovery margin around each.
+      const Transform centre = odometry.keyframePose().inverse() * odometry.last_pose *
+                               makePlanarTransform(0.5 * step.x(), 0.5 * step.y(), 0.5 * step.z());
+      recovered = odometry.recoverOnSubmap(
+          points, centre, motion,
+          odometry.options.recovery_linear_window + 0.5 * step.head<2>().norm(),
+          std::min(kPi, odometry.options.recovery_angular_window + 0.5 * std::abs(step.z())));
+    } else if (blind) {
+      // Over a gap the prediction may be far off (the velocity times the gap, unbounded): the
+      // window around the last pose, the prediction only choosing among the rivals.
+      recovered = odometry.recoverOnSubmap(
+          points, odometry.keyframePose().inverse() * odometry.last_pose, motion);
+    } else {
+      recovered = odometry.recoverOnSubmap(points, motion, motion);
+    }
     if (odometry.prefer(recovered, registration, points)) registration = std::move(recovered);
   }
   if (registration.accepted()) {
@@ -462,6 +490,7 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, double stamp) {
   // and back, so that a rounding error would double with every keyframe.
   result.pose = projectToPlane(odometry.keyframePose() * motion);
   if (result.registered) odometry.updateVelocity(stamp, result.pose);
+  odometry.last_step = planarDifference(odometry.last_pose, result.pose);
   odometry.last_pose = result.pose;
   odometry.last_stamp = std::max(odometry.last_stamp, stamp);
   result.keyframe = odometry.isKeyframe(motion, result.registered);

@@ -287,6 +287,31 @@ TEST(ScanOdometry, ScansOnlyRecoverScansMetresApartWithoutAClock) {
   EXPECT_LT(lost_registered, registered);
 }
 
+TEST(ScanOdometry, ScansOnlyWithoutAClockPredictTheLastScansMotion) {
+  // Scans 1.2 m apart along the path (the first 0.8 m on), all stamped alike, with a recovery
+  // window of 1 m: each step is beyond the window around the last pose, but the scans are the
+  // clock, and the window around the last pose and the last scan's motion holds it.
+  const std::vector<Transform> truth = path(0.1);
+  ScanOdometryOptions options;
+  options.recovery_linear_window = 1.0;
+  ScanOdometry odometry(options);
+  Transform end_error = Transform::Identity();
+  std::size_t tracked = 0, registered = 0;
+  for (std::size_t k = 0; k < truth.size(); k += (k == 0 ? 8 : 12)) {
+    const ScanOdometryPose pose =
+        odometry.track(laserScan(truth[k], static_cast<std::uint32_t>(k + 1)), 5.0);
+    end_error = (truth.front().inverse() * truth[k]).inverse() * pose.pose;
+    registered += pose.registered;
+    ++tracked;
+  }
+  std::printf("[          ] %zu scans, %zu registered; end error %.4f m %.3f deg\n", tracked,
+              registered, end_error.translation().norm(), rotationAngle(end_error) / kDegree);
+  EXPECT_GE(tracked, 7u);
+  EXPECT_EQ(registered, tracked - 1);
+  EXPECT_LT(end_error.translation().norm(), 0.05);
+  EXPECT_LT(rotationAngle(end_error), 1.0 * kDegree);
+}
+
 TEST(ScanOdometry, TheSubmapDriftsLessThanTheLastKeyframeAlone) {
   // Noisy scans (3 cm), scans only: each keyframe-to-keyframe registration adds its error;
   // the submap's scans agree with each other over the last metres.

@@ -36,10 +36,14 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   double rotation_per_translation = 0.1;
   /// ... and per radian turned (>= 0; default 0.2).
   double rotation_per_rotation = 0.2;
-  /// A registration is kept only when it agrees with the wheel odometry: the squared
+  /// A registration is fused with the wheel odometry when it agrees with it: the squared
   /// Mahalanobis distance of their difference (x, y, yaw), with the sum of both covariances,
   /// is at most this (> 0; default 16.27, the chi-square quantile of 3 degrees of freedom at
-  /// 0.999). It rejects the slides of a corridor that the scans alone cannot see.
+  /// 0.999). One that disagrees overrules the wheels only when the scan is clear about it:
+  /// it explains min_match_score of the scan and clearly more than the wheels' pose does, and
+  /// ICP from the wheels' pose neither agrees with them nor finds the motion unconstrained (a
+  /// log whose odometry counts reversing as driving forward: fr079). Otherwise the wheels'
+  /// motion stands: the slides of a corridor that the scans alone cannot see.
   double consistency_gate = 16.27;
   /// Scans are registered against the local submap: the points of the last this many
   /// keyframes, placed by their odometry poses in the frame of the newest (>= 1; default 10,
@@ -61,8 +65,9 @@ struct ENGRAM_EXPORT ScanOdometryOptions {
   /// that stamps scans alike, or a log subsampled to about a metre and tens of degrees between
   /// scans (the benchmark's corrected logs).
   double min_match_score = 0.6;
-  /// The recovery window, metres on x and y (>= 0; default 2): around the prediction, or
-  /// around the last pose when the prediction is uncertain (the robot may have stopped) ...
+  /// The recovery window, metres on x and y (>= 0; default 2): around the prediction; over a
+  /// gap in the clock around the last pose (the robot may have stopped); without a clock
+  /// around the last pose and the prediction both, half the predicted step wider ...
   double recovery_linear_window = 2.0;
   /// ... and radians ([0, pi]; default pi / 2).
   double recovery_angular_window = 1.5707963267948966;
@@ -132,7 +137,8 @@ class ENGRAM_EXPORT ScanOdometry {
   /// lidar, or a log whose odometry is not the robot's), taken at `stamp` (seconds). The guess
   /// is the constant-velocity prediction: the motion of the last registered scans (over half
   /// a second), per second, over the time since the last one, however long (a log subsampled
-  /// to a scan per metre keeps stepping a metre). An accepted registration is kept as it is (nothing to gate
+  /// to a scan per metre keeps stepping a metre); without a clock (stamps alike or running
+  /// backwards) the last scan's motion, once per scan. An accepted registration is kept as it is (nothing to gate
   /// it against; its covariance is the registration's); a rejected one leaves the scan at the
   /// prediction, with the covariance of the error model over the predicted motion. The first
   /// scan is placed at the identity. One object tracks with wheels or without, not both:
