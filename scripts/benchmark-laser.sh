@@ -9,11 +9,12 @@
 # corrected poses, not odometry). Per run: consecutive and long-range relations against the corrected log
 # (engram-eval relations, with and without --long-range), loop closures, wall time against the
 # log's duration; OUT_DIR/<run>/ holds the export (occupancy.png, ...) and OUT_DIR/table.md the
-# table. LOG_NAME restricts the runs to those names (e.g. intel csail).
+# table (a corrected log's run is named <log>-corrected). LOG_NAME restricts the runs to those names
+# (e.g. intel csail).
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
-[ $# -ge 1 ] || { sed -n '2,12p' "$0"; exit 2; }
+[ $# -ge 1 ] || { sed -n '2,13p' "$0"; exit 2; }
 out="$1"
 shift
 data="${ENGRAM_DATA_DIR:-$project_root/../shared/data}/laser"
@@ -119,6 +120,6 @@ done
 for corrected in "$data"/corrected/*-corrected.log.gz; do
   name="$(basename "$corrected" -corrected.log.gz)"
   is_selected "$name" || continue
-  run "$name" "$corrected" "$corrected" scans
+  run "$name-corrected" "$corrected" "$corrected" scans
 done
 echo "$out/table.md"
