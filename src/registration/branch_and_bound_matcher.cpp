@@ -71,16 +71,6 @@ struct BranchAndBoundMatcher::Impl {
                  [static_cast<std::size_t>(y) * grid->width() + x];
   }
 
-  // The scan's cells at each rotation for the translation steps (0, 0); the points whose
-  // cells stay within the grid for every translation step of the window are kept by their
-  // row-major index (summed without bounds checks), the others by point.
-  struct ScanCells {
-    std::size_t count = 0;
-    std::vector<int> x, y;                          // [rotation * count + point]
-    std::vector<std::vector<std::size_t>> inside;   // [rotation]: row-major indices
-    std::vector<std::vector<std::size_t>> border;   // [rotation]: points
-  };
-
   // The scan's score at height `height` for the translation steps (u, v) of `rotation`.
   float score(int height, const ScanCells& cells, const Candidate& candidate) const {
     const std::vector<float>& level = levels[static_cast<std::size_t>(height)];
@@ -192,28 +182,8 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
   const int n = static_cast<int>(std::floor(linear_window / r));
   const int side = 2 * n + 1;  // translation steps per axis, u in [0, side) for -n .. n
   const std::size_t count = points.size();
-  Impl::ScanCells cells;
-  cells.count = count;
-  cells.x.resize(yaws.size() * count);
-  cells.y.resize(yaws.size() * count);
-  cells.inside.resize(yaws.size());
-  cells.border.resize(yaws.size());
-  const int width = matcher.grid->width(), height_cells = matcher.grid->height();
-  for (std::size_t k = 0; k < yaws.size(); ++k) {
-    const Eigen::Rotation2Dd rotation(yaws[k]);
-    for (std::size_t p = 0; p < count; ++p) {
-      const Eigen::Vector2d moved =
-          rotation * points[p] + t_guess - Eigen::Vector2d::Constant(n * r);
-      const int x = matcher.grid->cellX(moved.x()), y = matcher.grid->cellY(moved.y());
-      cells.x[k * count + p] = x;
-      cells.y[k * count + p] = y;
-      if (x >= 0 && y >= 0 && x + side <= width && y + side <= height_cells) {
-        cells.inside[k].push_back(static_cast<std::size_t>(y) * width + x);
-      } else {
-        cells.border[k].push_back(p);
-      }
-    }
-  }
+  const ScanCells cells =
+      scanCells(*matcher.grid, points, yaws, t_guess - Eigen::Vector2d::Constant(n * r), side);
   // The coarsest candidates, then depth first, best bound first (Hess et al. 2016, Alg. 3).
   const int top = matcher.options.depth - 1;
   const int block = 1 << top;

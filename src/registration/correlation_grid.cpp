@@ -23,6 +23,32 @@ struct Block {
 
 }  // namespace
 
+ScanCells scanCells(const CorrelationGrid& grid, const std::vector<Eigen::Vector2d>& points,
+                    const std::vector<double>& yaws, const Eigen::Vector2d& origin, int side) {
+  ScanCells cells;
+  cells.count = points.size();
+  cells.x.resize(yaws.size() * points.size());
+  cells.y.resize(yaws.size() * points.size());
+  cells.inside.resize(yaws.size());
+  cells.border.resize(yaws.size());
+  const int width = grid.width(), height = grid.height();
+  for (std::size_t k = 0; k < yaws.size(); ++k) {
+    const Eigen::Rotation2Dd rotation(yaws[k]);
+    for (std::size_t p = 0; p < points.size(); ++p) {
+      const Eigen::Vector2d moved = rotation * points[p] + origin;
+      const int x = grid.cellX(moved.x()), y = grid.cellY(moved.y());
+      cells.x[k * points.size() + p] = x;
+      cells.y[k * points.size() + p] = y;
+      if (x >= 0 && y >= 0 && x + side <= width && y + side <= height) {
+        cells.inside[k].push_back(static_cast<std::size_t>(y) * width + x);
+      } else {
+        cells.border[k].push_back(p);
+      }
+    }
+  }
+  return cells;
+}
+
 std::vector<Eigen::Vector2d> usablePoints(const std::vector<Eigen::Vector2f>& points,
                                           double max_range) {
   std::vector<Eigen::Vector2d> usable;
@@ -134,42 +160,23 @@ CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,
     yaws.push_back(yaw_guess - offset);
     if (k > 0) yaws.push_back(yaw_guess + offset);
   }
-  // Cells of each point at each rotation, for the translation -n, -n on both axes. The points
-  // whose cells stay within the grid for every translation of the window are summed by their
-  // row-major index without bounds checks (most of them: the grid has room around the
-  // submap); the others cell by cell.
+  // Cells of each point at each rotation, for the translation -n, -n on both axes.
   const std::size_t count = to_points.size();
-  const int width = grid.width(), height = grid.height();
-  std::vector<int> cell_x(yaws.size() * count), cell_y(yaws.size() * count);
-  std::vector<std::vector<std::size_t>> inside(yaws.size());
-  std::vector<std::vector<std::size_t>> border(yaws.size());  // point indices
-  for (std::size_t k = 0; k < yaws.size(); ++k) {
-    const Eigen::Rotation2Dd rotation(yaws[k]);
-    for (std::size_t p = 0; p < count; ++p) {
-      const Eigen::Vector2d moved =
-          rotation * to_points[p] + t_guess - Eigen::Vector2d::Constant(n * r);
-      const int x = grid.cellX(moved.x()), y = grid.cellY(moved.y());
-      cell_x[k * count + p] = x;
-      cell_y[k * count + p] = y;
-      if (x >= 0 && y >= 0 && x + side <= width && y + side <= height) {
-        inside[k].push_back(static_cast<std::size_t>(y) * width + x);
-      } else {
-        border[k].push_back(p);
-      }
-    }
-  }
+  const int width = grid.width();
+  const ScanCells cells =
+      scanCells(grid, to_points, yaws, t_guess - Eigen::Vector2d::Constant(n * r), side);
   const std::vector<float>& coarse = grid.coarseCells();
   ENGRAM_CHECK(!coarse.empty(), "searchCorrelationGrid: the grid was built without its coarse cells");
   const std::vector<float>& fine = grid.fineCells();
   // The sum over the points of `cells` (coarse or fine) at translation step (u, v).
-  const auto sum = [&](const std::vector<float>& cells, bool is_coarse, std::size_t k, int u,
+  const auto sum = [&](const std::vector<float>& values, bool is_coarse, std::size_t k, int u,
                        int v) {
     const std::size_t offset = static_cast<std::size_t>(v) * width + u;
     double total = 0.0;
-    for (const std::size_t index : inside[k]) total += cells[index + offset];
+    for (const std::size_t index : cells.inside[k]) total += values[index + offset];
     const std::size_t base = k * count;
-    for (const std::size_t p : border[k]) {
-      const int x = cell_x[base + p] + u, y = cell_y[base + p] + v;
+    for (const std::size_t p : cells.border[k]) {
+      const int x = cells.x[base + p] + u, y = cells.y[base + p] + v;
       total += is_coarse ? grid.coarse(x, y) : grid.fine(x, y);
     }
     return total;

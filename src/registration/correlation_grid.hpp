@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <vector>
 
 #include <Eigen/Core>
@@ -61,6 +62,23 @@ class CorrelationGrid {
   std::vector<float> fine_;
   std::vector<float> coarse_;
 };
+
+/// The cells of a scan's points on a grid at each rotation of a search, for its first
+/// translation step; the search adds translation steps (u, v) in [0, side) to them. The points
+/// whose cells stay within the grid for every step are kept by row-major index (summed
+/// without bounds checks: most of them, the grid has room around its points), the others by
+/// point (summed cell by cell, 0 outside).
+struct ScanCells {
+  std::size_t count = 0;                          ///< points
+  std::vector<int> x, y;                          ///< [rotation * count + point]
+  std::vector<std::vector<std::size_t>> inside;   ///< [rotation]: row-major cell indices
+  std::vector<std::vector<std::size_t>> border;   ///< [rotation]: point indices
+};
+
+/// ScanCells of `points` turned by each of `yaws` and moved by `origin` (the pose of the
+/// first translation step), for `side` translation steps per axis.
+ScanCells scanCells(const CorrelationGrid& grid, const std::vector<Eigen::Vector2d>& points,
+                    const std::vector<double>& yaws, const Eigen::Vector2d& origin, int side);
 
 /// The finite points within `max_range` of the origin, in double.
 std::vector<Eigen::Vector2d> usablePoints(const std::vector<Eigen::Vector2f>& points,
