@@ -368,27 +368,35 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
   if (!fused || !match || match->score < odometry.options.min_match_score ||
       odometry.onWindowEdge(wheel_motion, match->transform)) {
     RegistrationResult recovered = odometry.recoverOnSubmap(points, wheel_motion, wheel_motion);
-    if (std::optional<FusedMotion> recovered_fused = fuse(recovered)) {
-      fused = recovered_fused;
+    if (odometry.prefer(recovered, registration, points)) {
+      // The recovery's pose explains clearly more of the scan than the narrow search's, which
+      // the wheels' growing covariance may have let through the gate far from the scan.
+      fused = fuse(recovered);
       registration = std::move(recovered);
-    } else if (!fused && odometry.prefer(recovered, registration, points)) {
+    } else if (std::optional<FusedMotion> recovered_fused = fused ? std::nullopt : fuse(recovered)) {
+      fused = recovered_fused;
       registration = std::move(recovered);
     }
     // The wheels err beyond their error model too (a log whose odometry counts reversing as
     // driving forward, a slip, a robot pushed): a registration they reject still stands when
     // the scan is clear about it. It must explain min_match_score of the scan, clearly more
     // than the wheels' pose does (kRivalScoreRatio), and ICP from the wheels' own pose must
-    // neither agree with them nor find the motion unconstrained. Along a corridor that ICP is
+    // neither agree with them (as well as the registration explains the scan) nor find the
+    // motion unconstrained. Along a corridor that ICP is
     // degenerate, and the wheels decide what the searches' grids, whose points sample the
     // walls from the keyframe's pose, would slide back to the keyframe; a scan that explains
     // little (a short-range laser in a crowd: fr-clinic) never overrules them.
     if (!fused && registration.accepted()) {
+      const double registered_score = odometry.fineScore(points, registration.transform);
       RegistrationResult from_wheels = odometry.registerCropped(points, wheel_motion);
-      if (std::optional<FusedMotion> agreed = fuse(from_wheels)) {
+      std::optional<FusedMotion> agreed = fuse(from_wheels);
+      // ICP from the wheels' pose agrees with them only where its pose explains the scan as
+      // well as the registration's (a rival), not in a local minimum next to a wrong pose.
+      if (agreed && odometry.fineScore(points, from_wheels.transform) >=
+                        kRivalScoreRatio * registered_score) {
         fused = agreed;
         registration = std::move(from_wheels);
       } else {
-        const double registered_score = odometry.fineScore(points, registration.transform);
         overrules_wheels =
             from_wheels.status != RegistrationStatus::kDegenerate &&
             registered_score >= odometry.options.min_match_score &&

@@ -504,6 +504,23 @@ TEST(ScanOdometry, AScanThatClearlyContradictsTheWheelsOverrulesThem) {
       << "the registration's covariance, not the wheels'";
 }
 
+TEST(ScanOdometry, APoorMatchTheWheelsLetThroughGivesWayToTheScansClearPose) {
+  // The robot moved 0.3 m and turned 12 degrees; the wheels say 1 m and -20 degrees, so
+  // that the scan's pose is beyond the gate and beyond the narrow search's window around the
+  // wheels. Whatever that search finds near the wheels explains the scan poorly: the
+  // recovery's pose, which explains it clearly better, stands.
+  const Transform start = makePlanarTransform(1.5, 1.5, 0.0);
+  const Transform truth = start * makePlanarTransform(0.3, 0.0, 12.0 * kDegree);
+  const Transform wheel = start * makePlanarTransform(1.0, 0.0, -20.0 * kDegree);
+  ScanOdometry odometry;
+  odometry.track(laserScan(start, 1), start);
+  const ScanOdometryPose tracked = odometry.track(laserScan(truth, 2), wheel);
+  ASSERT_TRUE(tracked.registered) << tracked.message;
+  const Transform error = truth.inverse() * tracked.pose;
+  EXPECT_LT(error.translation().norm(), 0.05);
+  EXPECT_LT(rotationAngle(error), 1.0 * kDegree);
+}
+
 // A 360-beam scan, within 15 m, of two parallel walls 2 m apart and 60 m long, from their
 // middle: the same from anywhere along the corridor, its points where the beams hit.
 LaserScan corridorScan() {
