@@ -165,7 +165,7 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
   if (points.size() < 3) return std::nullopt;
   const double r = matcher.options.resolution;
   const Eigen::Vector2d t_guess = guess.translation().head<2>();
-  const double yaw_guess = std::atan2(guess.linear()(1, 0), guess.linear()(0, 0));
+  const double yaw_guess = yawOf(guess);
   double farthest = r;
   for (const Eigen::Vector2d& point : points) farthest = std::max(farthest, point.norm());
   // The rotation step moves the farthest point by one cell (Olson 2009).
@@ -226,7 +226,7 @@ std::optional<CorrelativeMatch> BranchAndBoundMatcher::search(
   double prior_yaw = 0.0;
   if (prior != nullptr) {
     prior_uv = (prior->translation().head<2>() - t_guess) / r + Eigen::Vector2d::Constant(n);
-    prior_yaw = std::atan2(prior->linear()(1, 0), prior->linear()(0, 0));
+    prior_yaw = yawOf(*prior);
   }
   const double metres_per_radian =
       matcher.options.distinct_rotation > 0.0

@@ -23,6 +23,19 @@ struct Block {
 
 }  // namespace
 
+double scoreAt(const CorrelationGrid& grid, const std::vector<Eigen::Vector2d>& points,
+               const Transform& pose) {
+  if (points.empty()) return 0.0;
+  const Eigen::Vector3d xyt = toPlanarVector(pose);
+  const Eigen::Rotation2Dd rotation(xyt.z());
+  double sum = 0.0;
+  for (const Eigen::Vector2d& point : points) {
+    const Eigen::Vector2d placed = rotation * point + xyt.head<2>();
+    sum += grid.fine(grid.cellX(placed.x()), grid.cellY(placed.y()));
+  }
+  return sum / static_cast<double>(points.size());
+}
+
 ScanCells scanCells(const CorrelationGrid& grid, const std::vector<Eigen::Vector2d>& points,
                     const std::vector<double>& yaws, const Eigen::Vector2d& origin, int side) {
   ScanCells cells;
@@ -143,7 +156,7 @@ CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,
                "searchCorrelationGrid: the grid was built with other options");
   const double r = grid.resolution();
   const Eigen::Vector2d t_guess = guess.translation().head<2>();
-  const double yaw_guess = std::atan2(guess.linear()(1, 0), guess.linear()(0, 0));
+  const double yaw_guess = yawOf(guess);
   double farthest = r;
   for (const Eigen::Vector2d& point : to_points) farthest = std::max(farthest, point.norm());
   const double step = std::acos(std::max(-1.0, 1.0 - r * r / (2.0 * farthest * farthest)));

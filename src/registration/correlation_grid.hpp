@@ -84,6 +84,11 @@ ScanCells scanCells(const CorrelationGrid& grid, const std::vector<Eigen::Vector
 std::vector<Eigen::Vector2d> usablePoints(const std::vector<Eigen::Vector2f>& points,
                                           double max_range);
 
+/// The mean fine-cell value of `points` placed at `pose` (planar, T_grid_points): the score
+/// of the correlative search at that pose (0 for no points).
+double scoreAt(const CorrelationGrid& grid, const std::vector<Eigen::Vector2d>& points,
+               const Transform& pose);
+
 /// The best pose T_grid_to of the `to` points (usable, at least 3) on `grid` within the window
 /// of `options` around `guess`; `grid` was built with the same resolution and coarse_factor.
 CorrelativeMatch searchCorrelationGrid(const CorrelationGrid& grid,

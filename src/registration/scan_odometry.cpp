@@ -34,13 +34,9 @@ constexpr double kRivalScoreRatio = 0.97;
 // covariance invertible (1 mm, 1 mrad, the plane constraint's).
 constexpr double kMinimumDeviation = 1e-3;
 
-double yawOf(const Transform& transform) {
-  return std::atan2(transform.linear()(1, 0), transform.linear()(0, 0));
-}
-
+// (x, y, yaw) of b in the frame of a.
 Eigen::Vector3d planarDifference(const Transform& a, const Transform& b) {
-  const Transform difference = a.inverse() * b;
-  return {difference.translation().x(), difference.translation().y(), yawOf(difference)};
+  return toPlanarVector(a.inverse() * b);
 }
 
 Eigen::Matrix3d planarBlock(const Matrix6d& matrix) {
@@ -247,20 +243,11 @@ struct ScanOdometry::Impl {
            kRivalScoreRatio * fineScore(points, recovered.transform);
   }
 
-  // The mean kernel value of the scan's points at `pose` on the submap's grid (the correlative
-  // search's score), the same measure for poses found by either search.
+  // The correlative score of the scan at `pose` on the submap's grid (0 without one): the same
+  // measure for poses found by either search.
   double fineScore(const std::vector<Eigen::Vector2f>& points, const Transform& pose) const {
     if (!submap_grid) return 0.0;
-    const Eigen::Vector3d xyt = planarDifference(Transform::Identity(), pose);
-    const Eigen::Rotation2Dd rotation(xyt.z());
-    double sum = 0.0;
-    std::size_t count = 0;
-    for (const Eigen::Vector2d& point : usablePoints(points, options.search.max_range)) {
-      const Eigen::Vector2d placed = rotation * point + xyt.head<2>();
-      sum += submap_grid->fine(submap_grid->cellX(placed.x()), submap_grid->cellY(placed.y()));
-      ++count;
-    }
-    return count == 0 ? 0.0 : sum / static_cast<double>(count);
+    return scoreAt(*submap_grid, usablePoints(points, options.search.max_range), pose);
   }
 
   // ICP of the scan on the part of the submap it sees from `guess` (cropToScan: within the
@@ -382,10 +369,10 @@ ScanOdometryPose ScanOdometry::track(const LaserScan& scan, const Transform& whe
     // the scan is clear about it. It must explain min_match_score of the scan, clearly more
     // than the wheels' pose does (kRivalScoreRatio), and ICP from the wheels' own pose must
     // neither agree with them (as well as the registration explains the scan) nor find the
-    // motion unconstrained. Along a corridor that ICP is
-    // degenerate, and the wheels decide what the searches' grids, whose points sample the
-    // walls from the keyframe's pose, would slide back to the keyframe; a scan that explains
-    // little (a short-range laser in a crowd: fr-clinic) never overrules them.
+    // motion unconstrained. Along a corridor that ICP is degenerate, and the wheels decide
+    // what the searches' grids, whose points sample the walls from the keyframe's pose, would
+    // slide back to the keyframe; a scan that explains little (a short-range laser in a
+    // crowd: fr-clinic) never overrules them.
     if (!fused && registration.accepted()) {
       const double registered_score = odometry.fineScore(points, registration.transform);
       RegistrationResult from_wheels = odometry.registerCropped(points, wheel_motion);

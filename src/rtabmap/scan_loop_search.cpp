@@ -132,13 +132,7 @@ std::optional<ScanLoopSearch::Match> ScanLoopSearch::match(const memory::Memory&
       points, registration::cropToScan(submap, points, found->transform, reach),
       found->transform.inverse(), registration_.icp);
   if (!icp.accepted()) return std::nullopt;
-  Link link;
-  link.from = node;
-  link.to = candidate;
-  link.kind = LinkKind::kGlobalLoopClosure;
-  link.transform = icp.transform;
-  link.information = icp.information;
-  return Match{link, found->score};
+  return Match{scanLoopLink(node, candidate, LinkKind::kGlobalLoopClosure, icp), found->score};
 }
 
 std::optional<Link> ScanLoopSearch::verifyProximity(const memory::Memory& memory,

@@ -7,6 +7,17 @@
 
 namespace engram {
 
+Link scanLoopLink(NodeId node, NodeId candidate, LinkKind kind,
+                  const registration::RegistrationResult& registration) {
+  Link link;
+  link.from = node;
+  link.to = candidate;
+  link.kind = kind;
+  link.transform = registration.transform;
+  link.information = registration.information;
+  return link;
+}
+
 ScanMatcher::ScanMatcher(const storage::Storage& storage,
                          const registration::RegistrationOptions& registration,
                          const LocalMapOptions& options)
@@ -59,13 +70,7 @@ std::optional<Link> ScanMatcher::registerProximity(NodeId node, const LaserScan&
   const registration::RegistrationResult icp = registration::registerScansSearched(
       scan, candidate_scan, guess, registration_.correlative, registration_.icp);
   if (!icp.accepted()) return std::nullopt;
-  Link link;
-  link.from = node;
-  link.to = candidate;
-  link.kind = LinkKind::kProximityLoopClosure;
-  link.transform = icp.transform;
-  link.information = icp.information;
-  return link;
+  return scanLoopLink(node, candidate, LinkKind::kProximityLoopClosure, icp);
 }
 
 }  // namespace engram

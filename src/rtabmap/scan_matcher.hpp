@@ -16,6 +16,11 @@
 
 namespace engram {
 
+/// The loop closure of kind `kind` from `node` to `candidate` that an accepted scan
+/// registration measured (T_node_candidate and its information).
+Link scanLoopLink(NodeId node, NodeId candidate, LinkKind kind,
+                  const registration::RegistrationResult& registration);
+
 class ScanMatcher {
  public:
   ScanMatcher(const storage::Storage& storage,
