@@ -84,7 +84,7 @@ run() {
     # False loop closures: off by more than 0.3 m or 3 degrees from the corrected poses.
     judged=$("$bin/engram-eval" loops "$folder/map.db" "$corrected" --scans "$log" --json 2>/dev/null \
       | python3 -c 'import json,sys; j=json.load(sys.stdin)
-print("; %d false of %d judged" % (j["false"], j["loop_closures"]))' 2>/dev/null || echo "; loops not judged")
+print("; %d false of %d judged (%d after refinement)" % (j["false"], j["loop_closures"], j["false_after_refinement"]))' 2>/dev/null || echo "; loops not judged")
   fi
   local loops proximity scan_loops sessions
   proximity=$(echo "$summary" | sed -n 's/.* \([0-9]*\) proximity loop closures.*/\1/p')

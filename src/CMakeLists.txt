@@ -46,6 +46,7 @@ target_sources(engram PRIVATE
   # memory
   memory/long_term_memory.cpp
   memory/memory.cpp
+  memory/transfer_budget.cpp
   # registration
   registration/node_registration.cpp
   registration/pnp_registration.cpp

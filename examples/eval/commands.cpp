@@ -8,6 +8,7 @@
 #include <engram/io/loop_closure_ground_truth.hpp>
 #include <engram/io/relations_io.hpp>
 #include <engram/io/trajectory_io.hpp>
+#include <engram/registration/icp.hpp>
 #include <engram/storage/sqlite_storage.hpp>
 #include <engram/storage/stored_graph.hpp>
 
@@ -421,6 +422,17 @@ constexpr double kFalseRotation = 3.0 / kDegreesPerRadian;
 // lines they would decide the verdict). Farther loop closures are counted, not judged.
 constexpr std::size_t kMaxLinesFromCorrected = 2;
 
+// The raw laser line of a map node: engram-map numbers a log's laser lines from 1 (frame_id).
+std::size_t nodeLine(const engram::storage::SqliteStorage& storage, engram::NodeId node,
+                     std::size_t lines, const std::string& database, const std::string& log) {
+  const std::optional<engram::storage::NodeRecord> record = storage.loadNode(node);
+  if (!record || record->frame_id < 1 || static_cast<std::size_t>(record->frame_id) > lines) {
+    throw engram::DataError(database + ": node " + std::to_string(node) +
+                            " is not a laser line of " + log);
+  }
+  return static_cast<std::size_t>(record->frame_id) - 1;
+}
+
 void loops(const Arguments& arguments) {
   engram::storage::SqliteStorageOptions storage_options;
   storage_options.read_only = true;
@@ -437,17 +449,13 @@ void loops(const Arguments& arguments) {
   for (std::size_t c = 0; c < lines.size(); ++c) {
     truth[lines[c]] = corrected[c].T_world_laser * raw[lines[c]].scan.T_robot_laser.inverse();
   }
-  // A node's frame is the raw line frame_id - 1 (engram-map numbers a log's laser lines from 1);
-  // between corrected lines the nearest one's pose and the wheels' motion since place it (the
+  // A node's pose: between corrected lines the nearest one's pose and the wheels' motion since place it (the
   // wheels err by millimetres over the fraction of a second between two lines).
+  const auto lineOf = [&](engram::NodeId node) {
+    return nodeLine(storage, node, raw.size(), arguments.inputs[0], raw_log);
+  };
   const auto poseOf = [&](engram::NodeId node) -> std::optional<engram::Transform> {
-    const std::optional<engram::storage::NodeRecord> record = storage.loadNode(node);
-    if (!record || record->frame_id < 1 ||
-        static_cast<std::size_t>(record->frame_id) > raw.size()) {
-      throw engram::DataError(arguments.inputs[0] + ": node " + std::to_string(node) +
-                              " is not a laser line of " + raw_log);
-    }
-    const std::size_t k = static_cast<std::size_t>(record->frame_id) - 1;
+    const std::size_t k = lineOf(node);
     auto after = truth.lower_bound(k);
     auto nearest = after;
     if (after == truth.end() || (after != truth.begin() && k - std::prev(after)->first <
@@ -457,9 +465,30 @@ void loops(const Arguments& arguments) {
     if (gap > kMaxLinesFromCorrected) return std::nullopt;
     return nearest->second * raw[nearest->first].T_odom_robot.inverse() * raw[k].T_odom_robot;
   };
+  // The corrected poses of a building are one SLAM system's estimate, not a survey: where its
+  // two visits of a place disagree by a few degrees, the two scans say which is right (on
+  // mit-csail the scans align at the loop closure and not at the corrected poses). A second
+  // verdict: the corrected relative pose refined by ICP on the two scans, within ICP's
+  // default correction limits (0.2 m, 45 deg), so that the reference is corrected only
+  // locally; a loop closure is false after refinement when it is off from the refined pose,
+  // or when ICP does not converge from the corrected one.
+  const auto refine = [&](engram::NodeId from, engram::NodeId to,
+                         const engram::Transform& expected) {
+    return engram::registration::registerScans2d(raw[lineOf(from)].scan, raw[lineOf(to)].scan,
+                                                 expected, engram::registration::IcpOptions());
+  };
+  const auto isFalse = [](const engram::Transform& expected, const engram::Transform& found) {
+    const engram::Transform error = expected.inverse() * found;
+    return error.translation().norm() > kFalseTranslation ||
+           engram::rotationAngle(error) > kFalseRotation;
+  };
   const engram::PoseGraph graph = engram::storage::loadStoredGraph(storage);
-  std::map<engram::LinkKind, std::pair<std::size_t, std::size_t>> counts;  // kind -> (all, false)
+  struct Count {
+    std::size_t all = 0, against_poses = 0, after_refinement = 0;
+  };
+  std::map<engram::LinkKind, Count> counts;
   std::vector<double> translation, rotation;
+  std::vector<Json> false_links;
   std::size_t unjudged = 0;
   for (const engram::Link& link : graph.links) {
     if (link.kind == engram::LinkKind::kNeighbor || link.kind == engram::LinkKind::kMerged)
@@ -471,35 +500,63 @@ void loops(const Arguments& arguments) {
     }
     const engram::Transform expected = from->inverse() * *to;
     const engram::Transform error = expected.inverse() * link.transform;
-    const double t = error.translation().norm(), r = engram::rotationAngle(error);
-    translation.push_back(t);
-    rotation.push_back(r);
-    auto& [all, wrong] = counts[link.kind];
-    ++all;
-    wrong += t > kFalseTranslation || r > kFalseRotation;
+    translation.push_back(error.translation().norm());
+    rotation.push_back(engram::rotationAngle(error));
+    Count& count = counts[link.kind];
+    ++count.all;
+    if (!isFalse(expected, link.transform)) continue;
+    ++count.against_poses;
+    const engram::registration::RegistrationResult by_scans =
+        refine(link.from, link.to, expected);
+    const bool after_refinement =
+        !by_scans.accepted() || isFalse(by_scans.transform, link.transform);
+    count.after_refinement += after_refinement;
+    Json entry = {{"from", link.from},
+                  {"to", link.to},
+                  {"kind", std::string(engram::toString(link.kind))},
+                  {"translation_error_m", translation.back()},
+                  {"rotation_error_rad", rotation.back()},
+                  {"false_after_refinement", after_refinement},
+                  {"refinement", std::string(engram::registration::toString(by_scans.status))}};
+    if (by_scans.accepted()) {
+      const engram::Transform refined_error = by_scans.transform.inverse() * link.transform;
+      entry["refined_translation_error_m"] = refined_error.translation().norm();
+      entry["refined_rotation_error_rad"] = engram::rotationAngle(refined_error);
+    }
+    false_links.push_back(std::move(entry));
   }
-  std::size_t all = 0, wrong = 0;
+  Count total;
   for (const auto& [kind, count] : counts) {
-    all += count.first;
-    wrong += count.second;
+    total.all += count.all;
+    total.against_poses += count.against_poses;
+    total.after_refinement += count.after_refinement;
   }
   if (arguments.json) {
     Json json;
-    json["loop_closures"] = all;
-    json["false"] = wrong;
+    json["loop_closures"] = total.all;
+    json["false"] = total.against_poses;
+    json["false_after_refinement"] = total.after_refinement;
     for (const auto& [kind, count] : counts) {
-      json[std::string(engram::toString(kind))] = {{"all", count.first}, {"false", count.second}};
+      json[std::string(engram::toString(kind))] = {
+          {"all", count.all},
+          {"false", count.against_poses},
+          {"false_after_refinement", count.after_refinement}};
     }
     json["unjudged"] = unjudged;
+    json["false_links"] = false_links;
     return printJson(json);
   }
-  std::printf("%zu loop closures judged, %zu false (off by more than %.1f m or %.0f deg); %zu "
-              "not judged (a node more than %zu laser lines from a corrected one)\n",
-              all, wrong, kFalseTranslation, kFalseRotation * kDegreesPerRadian, unjudged,
+  std::printf("%zu loop closures judged, %zu false (off by more than %.1f m or %.0f deg from the "
+              "corrected poses), %zu false after refinement (from the corrected relative pose "
+              "refined by ICP on the two scans); %zu not judged (a node more than %zu laser "
+              "lines from a corrected one)\n",
+              total.all, total.against_poses, kFalseTranslation,
+              kFalseRotation * kDegreesPerRadian, total.after_refinement, unjudged,
               kMaxLinesFromCorrected);
   for (const auto& [kind, count] : counts) {
-    std::printf("  %s: %zu, %zu false\n", std::string(engram::toString(kind)).c_str(),
-                count.first, count.second);
+    std::printf("  %s: %zu, %zu false, %zu after refinement\n",
+                std::string(engram::toString(kind)).c_str(), count.all, count.against_poses,
+                count.after_refinement);
   }
   if (!translation.empty()) {
     printStatistics("translation error", engram::eval::errorStatistics(translation), 1.0, "m");

@@ -237,12 +237,39 @@ std::vector<NodeId> Memory::Impl::transferCandidates(std::size_t count) const {
   return chosen;
 }
 
+std::string_view toString(TransferPolicy policy) {
+  switch (policy) {
+    case TransferPolicy::kPaper: return "paper";
+    case TransferPolicy::kTimeBudget: return "time_budget";
+  }
+  return "unknown";
+}
+
 std::vector<NodeId> Memory::transfer(double frame_time_ms) {
+  return transfer(FrameCost{frame_time_ms, 0.0});
+}
+
+std::vector<NodeId> Memory::transfer(const FrameCost& cost) {
   Impl& memory = *impl_;
   memory.requireHealthy("Memory::transfer");
   std::size_t count = 0;
-  if (memory.options.time_limit_ms > 0.0 && frame_time_ms > memory.options.time_limit_ms) {
+  const double time_limit = memory.options.time_limit_ms;
+  if (time_limit > 0.0 && cost.total_ms > time_limit) {
     count = static_cast<std::size_t>(memory.added_this_frame + memory.retrieved_this_frame + 1);
+  }
+  if (time_limit > 0.0 && memory.options.transfer_policy == TransferPolicy::kTimeBudget) {
+    if (!memory.transfer_budget) memory.transfer_budget.emplace(time_limit);
+    // The WM the frame's likelihood and posterior ran on: before this frame's retrievals.
+    const std::size_t retrieved = static_cast<std::size_t>(memory.retrieved_this_frame);
+    const std::size_t scored =
+        memory.working.size() > retrieved ? memory.working.size() - retrieved : 0;
+    memory.transfer_budget->record(cost, scored);
+    // The budget is the WM the next frame's stages may run on, and the next frame's node from
+    // STM enters WM before them: one node less now.
+    if (const std::optional<std::size_t> budget = memory.transfer_budget->budget();
+        budget && memory.working.size() + 1 > *budget) {
+      count = std::max(count, memory.working.size() + 1 - *budget);
+    }
   }
   const auto budget = static_cast<std::size_t>(memory.options.working_memory_budget);
   if (budget > 0 && memory.working.size() > budget) {

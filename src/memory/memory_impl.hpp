@@ -12,6 +12,7 @@
 
 #include "engram/memory/memory.hpp"
 #include "engram/storage/storage.hpp"
+#include "transfer_budget.hpp"
 
 namespace engram::memory {
 
@@ -62,6 +63,8 @@ struct Memory::Impl {
   std::set<NodeId> immunized;
   int added_this_frame = 0;
   int retrieved_this_frame = 0;
+  // TransferPolicy::kTimeBudget's model of the frame time (created with the first transfer).
+  std::optional<TransferBudget> transfer_budget;
 
   // memory.cpp
   Node makeNode(const SensorData& data, const features::ImageFeatures& features);

@@ -128,6 +128,12 @@ struct EnumValues<graph::OptimizerStrategy> {
 };
 
 template <>
+struct EnumValues<memory::TransferPolicy> {
+  static constexpr std::array kValues = {memory::TransferPolicy::kPaper,
+                                         memory::TransferPolicy::kTimeBudget};
+};
+
+template <>
 struct EnumValues<graph::GaussNewtonOptions::Kernel> {
   static constexpr std::array kValues = {graph::GaussNewtonOptions::Kernel::kNone,
                                          graph::GaussNewtonOptions::Kernel::kCauchy};
@@ -337,6 +343,10 @@ std::vector<OptionEntry> memoryAndLoopEntries() {
       ENGRAM_OPTION(memory, time_limit_ms, "0",
                     "T: after a frame that took longer than this (ms), nodes move from WM to LTM "
                     "(>= 0; 0 = off; the paper's experiments use 700)"),
+      ENGRAM_OPTION(memory, transfer_policy, "time_budget",
+                    "How many nodes move to LTM under T: paper ((added + retrieved) + 1 after a "
+                    "frame over T) or time_budget (also WM down to the size that fits T by the "
+                    "frames measured: a fixed part plus a cost per WM node)"),
       ENGRAM_OPTION(memory, working_memory_budget, "0",
                     "After any frame, nodes move from WM to LTM until WM holds at most this many "
                     "(>= 0; 0 = no budget)"),

@@ -228,7 +228,11 @@ void Rtabmap::Impl::retrieveFromLongTermMemory(FrameContext& frame) {
 // Notes section 2: the time limit T (and the WM budget) bound the next frames' work.
 void Rtabmap::Impl::transferToLongTermMemory(FrameContext& frame, double frame_time_ms) {
   const Stopwatch stopwatch;
-  frame.transferred = memory.transfer(frame_time_ms);
+  // Quantisation against WM's dictionary, the likelihood and the posterior over WM: the
+  // stages whose cost grows with WM (TransferPolicy::kTimeBudget's cost per node).
+  const double wm_scaling_ms =
+      frame.times.memory_ms + frame.times.likelihood_ms + frame.times.posterior_ms;
+  frame.transferred = memory.transfer(memory::FrameCost{frame_time_ms, wm_scaling_ms});
   scan_matcher.forget(frame.transferred);
   scan_loops.forget(frame.transferred);
   frame.times.transfer_ms = stopwatch.elapsedMs();

@@ -198,6 +198,40 @@ TEST_F(LongTermMemoryTest, TimeLimitMovesAddedPlusRetrievedPlusOneNodes) {
   EXPECT_EQ(memory_->transfer(100.5), (std::vector<NodeId>{1, 2}));
 }
 
+// Frames costing 20 ms plus 2 ms per WM node under T = 100 ms: WM settles at (100 - 20) / 2
+// = 40 nodes under the time budget, where the paper's count lets every frame run over T.
+TEST(LongTermMemory, TheTimeBudgetHoldsWorkingMemoryAtTheSizeThatFitsT) {
+  for (const TransferPolicy policy : {TransferPolicy::kTimeBudget, TransferPolicy::kPaper}) {
+    MemoryOptions options = ltmOptions();
+    options.time_limit_ms = 100.0;
+    options.transfer_policy = policy;
+    storage::InMemoryStorage storage;
+    Memory memory(options, exactDictionary(), kWordsPerImage, &storage);
+    int over = 0;
+    std::size_t scored = 0;  // the WM size the frame's stages ran on
+    for (std::uint32_t seed = 1; seed <= 80; ++seed) {
+      SensorData data;
+      data.id = seed;
+      memory.update(data, featuresFrom(randomDescriptors(seed)));
+      scored = memory.workingMemory().size();
+      const double scaling = 2.0 * static_cast<double>(scored);
+      over += seed > 50 && 20.0 + scaling > 100.0;
+      memory.transfer(FrameCost{20.0 + scaling, scaling});
+      memory.commitFrame();
+    }
+    if (policy == TransferPolicy::kTimeBudget) {
+      // 40, or 39 when the fixed part's quantile estimate is a step (1 ms) above 20 ms.
+      EXPECT_GE(scored, 39U);
+      EXPECT_LE(scored, 40U);
+      EXPECT_EQ(over, 0);
+    } else {
+      // One node added, two transferred after a frame over T: WM hovers at the limit and every
+      // other frame is over.
+      EXPECT_GT(over, 10);
+    }
+  }
+}
+
 TEST_F(LongTermMemoryTest, LastLoopClosureAndRecentNodesAreProtected) {
   MemoryOptions options = ltmOptions();
   options.working_memory_budget = 1;

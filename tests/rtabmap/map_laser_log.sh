@@ -29,3 +29,13 @@ for key in translation_m rotation_rad; do
   awk -v a="$engram" -v b="$odometry" 'BEGIN { exit !(a < b) }' || {
     echo "the map's $key error is not below the wheel odometry's"; exit 1; }
 done
+# The loop closures judged against the corrected log: both verdicts present, refinement only
+# ever clears a loop closure the corrected poses call false, and most loop closures are right.
+"$eval" loops "$out/map.db" "$corrected" --scans "$raw" --json > "$out/loops.json"
+judged=$(sed -e 's/^{"loop_closures": \([0-9]*\),.*/\1/' "$out/loops.json")
+false_poses=$(sed -e 's/^{"loop_closures": [0-9]*, "false": \([0-9]*\),.*/\1/' "$out/loops.json")
+false_refined=$(sed -e 's/^{"loop_closures": [0-9]*, "false": [0-9]*, "false_after_refinement": \([0-9]*\),.*/\1/' "$out/loops.json")
+echo "loop closures judged $judged, false $false_poses, after refinement $false_refined"
+awk -v n="$judged" -v f="$false_poses" -v r="$false_refined" \
+  'BEGIN { exit !(n > 0 && r <= f && 10 * f < n) }' || {
+  echo "loop closures: $judged judged, $false_poses false, $false_refined after refinement"; exit 1; }

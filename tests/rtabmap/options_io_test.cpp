@@ -61,6 +61,7 @@ RtabmapOptions everyFieldChanged() {
   options.memory.retrieval_max_depth = 3;
   options.memory.recent_wm_ratio = 0.125;
   options.memory.keep_one_node_per_session = false;
+  options.memory.transfer_policy = memory::TransferPolicy::kPaper;
   options.storage.database_path = "/tmp/a map with spaces.db";
   options.storage.async_writes = true;
   options.storage.sqlite.image_format = ".png";
@@ -145,7 +146,7 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
   }
   EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop",
                                              "registration", "storage", "graph", "local_map"}));
-  EXPECT_EQ(describeOptions().size(), 85U);
+  EXPECT_EQ(describeOptions().size(), 86U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {

@@ -10,6 +10,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -25,6 +26,29 @@
 #include "engram/storage/storage.hpp"
 
 namespace engram::memory {
+
+/// How many WM nodes move to LTM when T is set (MemoryOptions::time_limit_ms).
+enum class TransferPolicy {
+  /// The paper's rule: after a frame over T, (nodes added or retrieved this frame) + 1. It
+  /// cannot catch up when most frames retrieve, nor when WM's cost grows per node.
+  kPaper,
+  /// After every frame, WM down to the size that fits T by the frames measured so far (their
+  /// time as a fixed part plus a cost per WM node of quantisation, likelihood and posterior;
+  /// room left for a frame two mean absolute deviations above the fixed part's mean), and at
+  /// least the paper's count after a frame over T. The paper's rule until 20 frames are
+  /// measured.
+  kTimeBudget,
+};
+
+ENGRAM_EXPORT std::string_view toString(TransferPolicy policy);
+
+/// What a frame cost, for the transfer (Memory::transfer).
+struct FrameCost {
+  double total_ms = 0.0;  ///< The frame up to the transfer.
+  /// Of it, the stages whose cost grows with the WM size: quantisation against the dictionary
+  /// of WM's words, the likelihood and the posterior over WM (0: not measured).
+  double wm_scaling_ms = 0.0;
+};
 
 struct ENGRAM_EXPORT MemoryOptions {
   /// S: nodes kept in short-term memory, never loop-closure candidates (> 0; default 10, the
@@ -45,6 +69,8 @@ struct ENGRAM_EXPORT MemoryOptions {
   /// T: after a frame whose processing took longer than this (ms), nodes move from WM to LTM
   /// (>= 0; default 0 = off, as the reference implementation; the paper's experiments use 700).
   double time_limit_ms = 0.0;
+  /// How many nodes move to LTM under T (default kTimeBudget; kPaper is the paper's rule).
+  TransferPolicy transfer_policy = TransferPolicy::kTimeBudget;
   /// After any frame, nodes move from WM to LTM until WM holds at most this many (>= 0;
   /// default 0 = no budget).
   int working_memory_budget = 0;
@@ -164,6 +190,9 @@ class ENGRAM_EXPORT Memory {
   /// WM nodes not protected: immunized this frame, linked to an STM node, the last
   /// loop-closure node, the nodes newer than it while they are under recent_wm_ratio of WM,
   /// and (option) the last WM node of a session. Returns the transferred nodes in order.
+  /// Under TransferPolicy::kTimeBudget also down to the WM size that fits T (see there).
+  std::vector<NodeId> transfer(const FrameCost& cost);
+  /// transfer({frame_time_ms, 0}): without a WM cost measured, the paper's count.
   std::vector<NodeId> transfer(double frame_time_ms);
 
   /// Writes what changed since the last commit (new nodes with their sensor data and words,

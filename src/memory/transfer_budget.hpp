@@ -1,0 +1,47 @@
+// The WM size that keeps frames under the time limit T, learned from the frames themselves
+// (issue 20): the transfer policy MemoryOptions::TransferPolicy::kTimeBudget.
+#pragma once
+
+#include <cstddef>
+#include <optional>
+
+#include "engram/memory/memory.hpp"
+
+namespace engram::memory {
+
+/// A frame's time modelled as fixed + per_node * |WM|: `per_node` from the stages whose cost
+/// grows with WM (FrameCost::wm_scaling_ms over the WM size they ran on, a moving average),
+/// `fixed` the rest, planned at its 95th percentile (tracked by stochastic approximation), so
+/// that the budget leaves room for the WM-independent work of all but the slowest 5 % of the
+/// frames (the verification and optimisation of a loop closure, a slow scan match):
+///
+///   budget = (T - fixed_95) / per_node
+///
+/// Transferring down to the budget after every frame converges where the paper's count
+/// (added + retrieved + 1 after a frame over T) cannot: it reacts to how far WM is from the
+/// size that fits, and a retrieval is answered by the transfer of as many other nodes.
+class TransferBudget {
+ public:
+  explicit TransferBudget(double time_limit_ms);
+
+  /// Records a frame whose WM-scaling stages ran on `working_memory_size` nodes.
+  void record(const FrameCost& cost, std::size_t working_memory_size);
+  /// The WM size the next frame's WM-scaling stages may run on; std::nullopt while fewer than
+  /// kWarmUpFrames frames with a measurable WM cost were recorded (the paper's count applies
+  /// meanwhile).
+  std::optional<std::size_t> budget() const;
+
+  double perNodeMs() const { return per_node_ms_; }
+  double fixedQuantileMs() const { return fixed_quantile_ms_; }
+
+  /// Frames before the model is used: twice the cost per node's time constant.
+  static constexpr std::size_t kWarmUpFrames = 20;
+
+ private:
+  double time_limit_ms_;
+  std::size_t frames_ = 0;
+  double per_node_ms_ = 0.0;
+  double fixed_quantile_ms_ = 0.0;
+};
+
+}  // namespace engram::memory
