@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <iterator>
+#include <limits>
 #include <unordered_map>
 #include <utility>
 
@@ -33,6 +34,10 @@ std::optional<std::string> BayesFilterOptions::validate() const {
   if (!(prediction_coefficients[0] < 1.0)) {
     return optionViolation("BayesFilterOptions::prediction_coefficients[0]",
                            prediction_coefficients[0], "< 1");
+  }
+  if (max_column_size < 0) {
+    return optionViolation("BayesFilterOptions::max_column_size", max_column_size,
+                           ">= 0 (0: no bound)");
   }
   if (!(virtual_place_prior > 0.0 && virtual_place_prior < 1.0)) {
     return optionViolation("BayesFilterOptions::virtual_place_prior", virtual_place_prior,
@@ -91,11 +96,37 @@ std::vector<NodeId> invalidatingNodes(const std::vector<NodeId>& old_working_mem
 // Notes section 4: P(j | i) = coefficients[d + 1] for the nodes j at graph depth d from i; the
 // mass of neighbours outside WM goes to the diagonal; the places are rescaled to sum to
 // 1 - coefficients[0]. Sums run in ascending node order, as with the former std::map column.
-PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot>& slot_of,
-                             const std::vector<double>& coefficients,
-                             const NeighborhoodFunction& neighborhood) {
+// The depth beyond which the coefficients hold under 1 % of a chain's column (the place, then
+// two nodes per depth): a bounded walk always goes that deep (4 with the defaults).
+int fullDepth(const std::vector<double>& coefficients) {
   const int max_depth = static_cast<int>(coefficients.size()) - 2;
-  Neighborhood depths = neighborhood(place, max_depth);
+  double total = coefficients[1];
+  for (int depth = 1; depth <= max_depth; ++depth)
+    total += 2.0 * coefficients[static_cast<std::size_t>(depth) + 1];
+  double beyond = total - coefficients[1];
+  for (int depth = 1; depth <= max_depth; ++depth) {
+    beyond -= 2.0 * coefficients[static_cast<std::size_t>(depth) + 1];
+    if (beyond < 0.01 * total) return depth;
+  }
+  return max_depth;
+}
+
+// With a bound (max_column_size > 0) the neighbourhood is walked every depth up to
+// `full_depth`, and further only while it lists fewer than `max_nodes` nodes. Then every depth
+// keeps the same fraction of its nodes (rounded up: at least one), the most recent (largest
+// ids, as retrieval orders them), and the place itself at depth 0; a kept node carries the
+// coefficient of its depth times n_d / kept_d, so each depth's share of the column is exact
+// and only its spread over the passes approximated; the depths beyond the walk (under 1 % of
+// a chain's column) are left out, the rest renormalised. Measured on the 2520-frame stream (30
+// passes): stopping the walk at depth 2 distorted the shares whatever was done with the rest
+// (renormalised: 21 false loop closures; dropped: 4; given to depth 2: 38), and walking every
+// depth made the rebuilt columns' cost grow with the passes. `visited` keeps every node
+// listed: the cut depends on them all.
+PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot>& slot_of,
+                             const std::vector<double>& coefficients, int full_depth,
+                             std::size_t max_nodes, const NeighborhoodFunction& neighborhood) {
+  const int max_depth = static_cast<int>(coefficients.size()) - 2;
+  Neighborhood depths = neighborhood(place, max_depth, full_depth, max_nodes);
   // The place itself is at depth 0 even if the function omitted it.
   const auto self = std::lower_bound(depths.begin(), depths.end(), std::make_pair(place, 0),
                                      [](const auto& a, const auto& b) { return a.first < b.first; });
@@ -104,9 +135,38 @@ PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot
   } else {
     depths.insert(self, {place, 0});
   }
+  std::vector<std::size_t> per_depth(static_cast<std::size_t>(max_depth) + 1, 0);
+  std::size_t within = 0;
+  for (const auto& [node, depth] : depths) {
+    ENGRAM_CHECK(depth >= 0, "neighbourhood of ", place, " lists node ", node, " at depth ", depth);
+    if (depth > max_depth) continue;
+    ++per_depth[static_cast<std::size_t>(depth)];
+    ++within;
+  }
+  // weight[d]: the coefficient mass each kept node of depth d carries; kept[d]: how many.
+  std::vector<std::size_t> kept = per_depth;
+  std::vector<double> weight(per_depth.size(), 0.0);
+  for (std::size_t d = 0; d < per_depth.size(); ++d) weight[d] = coefficients[d + 1];
+  if (within > max_nodes) {
+    const double fraction = static_cast<double>(max_nodes) / static_cast<double>(within);
+    for (std::size_t d = 0; d < per_depth.size(); ++d) {
+      if (per_depth[d] == 0) continue;
+      kept[d] = static_cast<std::size_t>(std::ceil(fraction * static_cast<double>(per_depth[d])));
+      weight[d] *= static_cast<double>(per_depth[d]) / static_cast<double>(kept[d]);
+    }
+  }
+  // Ids ascend, so the last kept[d] nodes of depth d are its most recent; `remaining` counts
+  // down the nodes of each depth not yet seen. At depth 0 the place takes one of the kept slots.
+  std::vector<std::size_t> remaining = per_depth;
+  const bool place_among_recent = [&] {
+    std::size_t newer = 0;
+    for (const auto& [node, depth] : depths) newer += depth == 0 && node > place;
+    return newer < kept[0];
+  }();
+  const std::size_t kept_at_zero = place_among_recent ? kept[0] : kept[0] - 1;  // besides the place
   PredictionColumn column;
   column.visited.reserve(depths.size());
-  column.places.reserve(depths.size());
+  column.places.reserve(std::min(depths.size(), max_nodes));
   const Slot place_slot = slot_of.at(place);
   double diagonal = 0.0;  // The place's own mass plus that of its neighbours outside WM.
   double place_sum = 0.0;
@@ -114,9 +174,12 @@ PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot
     ENGRAM_CHECK(column.visited.empty() || column.visited.back() < node, "neighbourhood of ", place,
                  " is not sorted by node id at node ", node);
     column.visited.push_back(node);
-    ENGRAM_CHECK(depth >= 0, "neighbourhood of ", place, " lists node ", node, " at depth ", depth);
     if (depth > max_depth) continue;  // Beyond the coefficients: no transition.
-    const double probability = coefficients[static_cast<std::size_t>(depth) + 1];
+    const auto d = static_cast<std::size_t>(depth);
+    const std::size_t left = remaining[d]--;  // this node and the newer ones of its depth
+    const std::size_t keep = depth == 0 && node != place ? kept_at_zero : kept[d];
+    if (node != place && left > keep) continue;  // an older node, left out
+    const double probability = weight[d];
     place_sum += probability;
     const auto in_working_memory = slot_of.find(node);
     if (node == place || in_working_memory == slot_of.end()) {
@@ -204,13 +267,19 @@ void BayesFilter::Impl::refreshColumns(const std::vector<NodeId>& new_working_me
     it = slot_of.count(it->first) ? std::next(it) : columns.erase(it);
   }
   const std::vector<double>& coefficients = options.prediction_coefficients;
+  const std::size_t max_column_nodes =
+      options.max_column_size > 0 ? static_cast<std::size_t>(options.max_column_size)
+                                  : std::numeric_limits<std::size_t>::max();
+  const int full_depth = options.max_column_size > 0 ? fullDepth(coefficients)
+                                                     : std::numeric_limits<int>::max();
   for (NodeId place : working_memory) {
     auto cached = columns.find(place);
     const bool stale = cached == columns.end() || containsSorted(invalidating, place) ||
                        intersects(cached->second.visited, invalidating);
     if (!stale) continue;
     ENGRAM_CHECK(static_cast<bool>(neighborhood), "BayesFilter::update: empty neighborhood");
-    columns[place] = buildColumn(place, slot_of, coefficients, neighborhood);
+    columns[place] =
+        buildColumn(place, slot_of, coefficients, full_depth, max_column_nodes, neighborhood);
     ++columns_rebuilt_last_update;
   }
 }

@@ -405,7 +405,8 @@ MapId Memory::currentMapId() const { return impl_->map_id; }
 // (depth + 1). Every node is thus reached first at its shortest depth, like the 0-1 BFS it
 // replaces. The depths live in a scratch array indexed by node id, reset after each call, so a
 // call allocates only its result.
-std::vector<std::pair<NodeId, int>> Memory::neighborhood(NodeId id, int max_depth) const {
+std::vector<std::pair<NodeId, int>> Memory::neighborhood(NodeId id, int max_depth, int full_depth,
+                                                         std::size_t max_nodes) const {
   std::vector<std::pair<NodeId, int>> depths;
   if (!impl_->nodes.count(id)) return depths;
   std::vector<int>& depth_by_id = impl_->scratch_depths;
@@ -439,7 +440,7 @@ std::vector<std::pair<NodeId, int>> Memory::neighborhood(NodeId id, int max_dept
         if (loop_closure && reach(other, depth) && in_ram(other)) pending.push_back(other);
       }
     }
-    if (depth + 1 > max_depth) break;
+    if (depth + 1 > max_depth || (depth >= full_depth && reached.size() >= max_nodes)) break;
     for (NodeId current : level) {
       for (const auto& [other, loop_closure] : adjacency[static_cast<std::size_t>(current)]) {
         const bool reached_now = !loop_closure && reach(other, depth + 1);

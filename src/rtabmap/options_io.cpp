@@ -368,6 +368,10 @@ std::vector<OptionEntry> memoryAndLoopEntries() {
       ENGRAM_OPTION(
           bayes, virtual_place_prior, "0.9",
           "P(vp | vp): mass the virtual place keeps, the rest spread over the places, (0, 1)"),
+      ENGRAM_OPTION(bayes, max_column_size, "132",
+                    "A place's prediction column holds at most this many nodes, the shallowest "
+                    "(>= 0; 0 = no bound): the posterior's cost per WM node stays constant "
+                    "where loop closures join many passes through a place"),
       ENGRAM_OPTION(loop, likelihood, "tf_idf",
                     "Raw likelihood: TF-IDF score (the reference's) or the rehearsal similarity"),
       ENGRAM_OPTION(

@@ -34,8 +34,10 @@ std::map<NodeId, double> PlaceRecognition::likelihood(
 bool PlaceRecognition::updatePosterior(memory::Memory& memory,
                                        const std::map<NodeId, double>& likelihood) {
   if (likelihood.empty()) return false;
-  const loop::NeighborhoodFunction neighborhood = [&memory](NodeId id, int max_depth) {
-    return memory.neighborhood(id, max_depth);
+  const loop::NeighborhoodFunction neighborhood = [&memory](NodeId id, int max_depth,
+                                                            int full_depth,
+                                                            std::size_t max_nodes) {
+    return memory.neighborhood(id, max_depth, full_depth, max_nodes);
   };
   filter_.update(memory.workingMemory(), likelihood, neighborhood, memory.takeChangedNodes());
   return true;

@@ -62,7 +62,7 @@ class TestGraph {
   }
 
   NeighborhoodFunction function() {
-    return [this](NodeId node, int max_depth) {
+    return [this](NodeId node, int max_depth, int /*full_depth*/, std::size_t /*max_nodes*/) {
       const std::map<NodeId, int> depths = neighborhood(node, max_depth);
       return Neighborhood(depths.begin(), depths.end());
     };
@@ -122,6 +122,7 @@ TEST(BayesFilterOptions, DefaultsAreValid) {
   EXPECT_EQ(options.prediction_coefficients[0], 0.1);
   EXPECT_EQ(options.prediction_coefficients[1], 0.36);
   EXPECT_EQ(options.virtual_place_prior, 0.9);
+  EXPECT_EQ(options.max_column_size, 132);
 }
 
 // Expects `options.validate()` to fail with a message naming `field`.
@@ -459,6 +460,113 @@ TEST(BayesFilter, MembershipChangeRebuildsTheColumnsThatReachTheNode) {
   EXPECT_EQ(graph.takeCalledNodes(), (std::set<NodeId>{1, 2}));
   EXPECT_TRUE(filter.predictionColumn(3).empty());
   EXPECT_TRUE(filter.predictionColumn(5).empty());
+}
+
+// `passes` passes of `length` nodes through the same places: pass p's node i (id
+// p * length + i + 1) follows the pass's previous node and is loop-closed to node i of every
+// earlier pass (a stream that revisits the same route, issue 20's hubs).
+TestGraph repeatedPasses(int passes, int length) {
+  TestGraph graph;
+  for (int pass = 0; pass < passes; ++pass) {
+    for (int i = 0; i < length; ++i) {
+      const NodeId node = pass * length + i + 1;
+      if (i > 0) graph.addNeighborLink(node - 1, node);
+      for (int earlier = 0; earlier < pass; ++earlier)
+        graph.addLoopClosureLink(node, earlier * length + i + 1);
+    }
+  }
+  return graph;
+}
+
+std::size_t largestColumn(const BayesFilter& filter, const std::vector<NodeId>& places) {
+  std::size_t largest = 0;
+  for (NodeId place : places) largest = std::max(largest, filter.predictionColumn(place).size());
+  return largest;
+}
+
+TEST(BayesFilter, TheColumnBoundLeavesAChainOrAFewPassesExact) {
+  for (const int passes : {1, 4}) {
+    TestGraph graph = repeatedPasses(passes, 60);
+    const std::vector<NodeId> places = range(1, passes * 60);
+    BayesFilter bounded;  // default bound: 132 nodes
+    BayesFilterOptions unbounded_options;
+    unbounded_options.max_column_size = 0;
+    BayesFilter unbounded(unbounded_options);
+    for (int frame = 0; frame < 4; ++frame) {  // past the first: the columns carry the prior
+      bounded.update(places, revisitLikelihood(), graph.function(), {});
+      unbounded.update(places, revisitLikelihood(), graph.function(), {});
+    }
+    for (NodeId place : places) {
+      EXPECT_EQ(bounded.predictionColumn(place), unbounded.predictionColumn(place))
+          << passes << " passes, place " << place;
+    }
+    EXPECT_EQ(bounded.posterior(), unbounded.posterior()) << passes << " passes";
+  }
+}
+
+TEST(BayesFilter, TheColumnBoundKeepsTheCostPerPlaceConstantAndEveryDepthsShare) {
+  for (const int passes : {10, 30}) {
+    TestGraph graph = repeatedPasses(passes, 40);
+    const std::vector<NodeId> places = range(1, passes * 40);
+    BayesFilter bounded;
+    BayesFilterOptions unbounded_options;
+    unbounded_options.max_column_size = 0;
+    BayesFilter unbounded(unbounded_options);
+    // A revisit of place 4 (node 4 of every pass), seen a little in its neighbours.
+    std::map<NodeId, double> likelihood;
+    for (NodeId node : places) {
+      const int index = static_cast<int>((node - 1) % 40);
+      likelihood[node] = index == 4 ? 3.0 : (index == 3 || index == 5 ? 1.5 : 1.0);
+    }
+    for (int frame = 0; frame < 4; ++frame) {
+      bounded.update(places, likelihood, graph.function(), {});
+      unbounded.update(places, likelihood, graph.function(), {});
+    }
+    // About 132 nodes (each of the 17 depths rounded up), and the virtual place.
+    EXPECT_LE(largestColumn(bounded, places), 132U + 17U + 1U) << passes << " passes";
+    EXPECT_GT(largestColumn(unbounded, places), static_cast<std::size_t>(passes) * 20U);
+    // Every depth's share of the column is the exact one, carried by its most recent nodes.
+    const NodeId middle = (passes - 1) * 40 + 20;  // node 19 of the last pass
+    const std::map<NodeId, int> depths = graph.neighborhood(middle, 16);
+    const std::map<NodeId, double> column = bounded.predictionColumn(middle);
+    const std::map<NodeId, double> exact = unbounded.predictionColumn(middle);
+    std::map<int, double> bounded_share, exact_share;
+    for (const auto& [node, probability] : column) {
+      if (node != kVirtualPlaceId) bounded_share[depths.at(node)] += probability;
+    }
+    for (const auto& [node, probability] : exact) {
+      if (node != kVirtualPlaceId) exact_share[depths.at(node)] += probability;
+    }
+    ASSERT_EQ(bounded_share.size(), exact_share.size());
+    for (const auto& [depth, share] : exact_share)
+      EXPECT_NEAR(bounded_share.at(depth), share, 1e-12) << "depth " << depth;
+    EXPECT_EQ(column.count(middle), 1U);
+    EXPECT_EQ(column.count(middle - 40), 1U);  // the same place, the pass before
+    EXPECT_EQ(column.count(20), 0U);           // ... and not the first pass's
+    EXPECT_NEAR(sumOf(column), 1.0, kTolerance);
+    // The posterior concentrates on the revisited place as the unbounded one does.
+    const NodeId bounded_id = selectHypothesis(bounded.posterior()).id;
+    const NodeId exact_id = selectHypothesis(unbounded.posterior()).id;
+    EXPECT_EQ((exact_id - 1) % 40, 4) << exact_id;
+    EXPECT_EQ((bounded_id - 1) % 40, 4) << bounded_id;
+    EXPECT_NEAR(selectHypothesis(bounded.posterior()).value,
+                selectHypothesis(unbounded.posterior()).value, 0.01);
+  }
+}
+
+TEST(BayesFilter, ADepthZeroClusterBeyondTheBoundKeepsThePlaceItself) {
+  TestGraph graph;
+  for (NodeId node = 2; node <= 10; ++node) graph.addLoopClosureLink(1, node);
+  BayesFilterOptions options;
+  options.max_column_size = 3;
+  BayesFilter filter(options);
+  filter.update(range(1, 10), {}, graph.function(), {});
+  // Three of the ten: the place 1 itself and the two most recent, each carrying 10 / 3 of the
+  // coefficient: 0.9 / 3 each.
+  const std::map<NodeId, double> column = filter.predictionColumn(1);
+  EXPECT_EQ(keysOf(column), (std::set<NodeId>{kVirtualPlaceId, 1, 9, 10}));
+  for (NodeId node : {1, 9, 10}) EXPECT_NEAR(column.at(node), 0.3, kTolerance) << node;
+  EXPECT_NEAR(sumOf(column), 1.0, kTolerance);
 }
 
 TEST(BayesFilter, IsDeterministic) {

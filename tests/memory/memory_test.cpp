@@ -211,6 +211,11 @@ TEST(Memory, NeighbourhoodDepthsIgnoreLoopClosureHops) {
   // so 5 is at depth 2. Sorted by node.
   EXPECT_EQ(depths, (std::vector<std::pair<NodeId, int>>{{1, 0}, {2, 1}, {3, 2}, {5, 2}, {6, 1}}));
   EXPECT_TRUE(memory.neighborhood(42, 3).empty());
+  // Bounded to 3 nodes past depth 0: the walk ends with the depth at which it has 3 (1, then
+  // 2 and 6); walking every depth up to 2 first, the bound does not stop it.
+  EXPECT_EQ(memory.neighborhood(1, 2, 0, 3),
+            (std::vector<std::pair<NodeId, int>>{{1, 0}, {2, 1}, {6, 1}}));
+  EXPECT_EQ(memory.neighborhood(1, 2, 2, 3), depths);
 }
 
 TEST(Memory, SameInputGivesTheSameMemory) {

@@ -113,6 +113,7 @@ RtabmapOptions everyFieldChanged() {
   options.registration.icp.min_correspondence_ratio = 0.25;
   options.bayes.prediction_coefficients = {0.2, 0.5, 1.0 / 3.0};
   options.bayes.virtual_place_prior = 0.85;
+  options.bayes.max_column_size = 40;
   options.loop.likelihood = loop::LikelihoodType::kSimilarity;
   options.loop.loop_threshold = 0.123456789;
   options.loop.loop_ratio = 0.9;
@@ -146,7 +147,7 @@ TEST(OptionsIo, TableCoversEverySectionWithSectionDotFieldKeys) {
   }
   EXPECT_EQ(sections, (std::set<std::string>{"features", "dictionary", "memory", "bayes", "loop",
                                              "registration", "storage", "graph", "local_map"}));
-  EXPECT_EQ(describeOptions().size(), 86U);
+  EXPECT_EQ(describeOptions().size(), 87U);
 }
 
 TEST(OptionsIo, EveryCommandLineNameIsUnique) {

@@ -27,6 +27,17 @@ struct ENGRAM_EXPORT BayesFilterOptions {
   /// P(vp | vp): the virtual place keeps this mass; the rest is spread evenly over the
   /// places, (0, 1) (default 0.9).
   double virtual_place_prior = 0.9;
+  /// A place's prediction column holds about this many nodes at most (>= 0, 0 = no bound).
+  /// Where loop closures join many passes through a place, the exact column grows with the
+  /// passes (30 passes: ~1000 nodes), and the posterior's cost per WM node with it, both to
+  /// predict and to rebuild the columns a new loop closure touches. Bounded, the neighbourhood
+  /// is walked to the depth beyond which the coefficients hold under 1 % of a chain's column
+  /// (depth 4 with the defaults), and further only while it holds fewer nodes than this; every
+  /// depth walked keeps the same fraction of its nodes, the most recent, each carrying the
+  /// coefficient of the nodes of its depth left out, so that each depth's share is exact up
+  /// to the depth walked. Default 132 = four passes of the chain of 2 * 16 + 1 nodes the
+  /// coefficients reach: a place seen up to four times is predicted exactly as the notes say.
+  int max_column_size = 132;
 
   std::optional<std::string> validate() const;
 };
@@ -37,7 +48,10 @@ struct ENGRAM_EXPORT BayesFilterOptions {
 /// too (their mass goes to the diagonal). A sorted vector, not a map: the filter asks for one
 /// per rebuilt prediction column, and in loop-dense maps thousands per frame.
 using Neighborhood = std::vector<std::pair<NodeId, int>>;
-using NeighborhoodFunction = std::function<Neighborhood(NodeId node, int max_depth)>;
+/// The function walks every depth up to `full_depth`, and may stop after any later depth at
+/// which it has listed `max_nodes` nodes (the filter's column bound).
+using NeighborhoodFunction = std::function<Neighborhood(NodeId node, int max_depth, int full_depth,
+                                                        std::size_t max_nodes)>;
 
 /// The loop-closure hypothesis of one frame.
 struct Hypothesis {

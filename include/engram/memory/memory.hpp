@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -239,8 +240,12 @@ class ENGRAM_EXPORT Memory {
 
   /// Neighbourhood of `id` for the Bayes filter: node -> depth through neighbour links, up to
   /// `max_depth`; loop-closure links join nodes at the same depth (notes section 4).
-  /// (node, depth) pairs sorted by node id; empty when `id` is not in RAM.
-  std::vector<std::pair<NodeId, int>> neighborhood(NodeId id, int max_depth) const;
+  /// (node, depth) pairs sorted by node id; empty when `id` is not in RAM. Past `full_depth`,
+  /// the walk stops after the first depth at which it has reached `max_nodes` nodes (the
+  /// filter's column bound).
+  std::vector<std::pair<NodeId, int>> neighborhood(
+      NodeId id, int max_depth, int full_depth = std::numeric_limits<int>::max(),
+      std::size_t max_nodes = std::numeric_limits<std::size_t>::max()) const;
 
   /// Nodes whose links or memory state changed since the last call (and clears the set).
   std::set<NodeId> takeChangedNodes();
