@@ -265,10 +265,18 @@ std::vector<NodeId> Memory::transfer(const FrameCost& cost) {
         memory.working.size() > retrieved ? memory.working.size() - retrieved : 0;
     memory.transfer_budget->record(cost, scored);
     // The budget is the WM the next frame's stages may run on, and the next frame's node from
-    // STM enters WM before them: one node less now.
+    // STM enters WM before them: one node less now. The nodes this frame added or retrieved,
+    // and a tenth of the rest of the excess (the cost model's own time constant): a budget
+    // that dips for a few frames (one slow retrieval) costs WM a few nodes, not all it holds,
+    // and one that stays is reached in tens of frames.
     if (const std::optional<std::size_t> budget = memory.transfer_budget->budget();
         budget && memory.working.size() + 1 > *budget) {
-      count = std::max(count, memory.working.size() + 1 - *budget);
+      const std::size_t excess = memory.working.size() + 1 - *budget;
+      const auto arrived =
+          static_cast<std::size_t>(memory.added_this_frame + memory.retrieved_this_frame);
+      const std::size_t rest = excess > arrived ? excess - arrived : 0;
+      count = std::max(count, std::min(excess, arrived + (rest + TransferBudget::kConvergenceFrames - 1) /
+                                                              TransferBudget::kConvergenceFrames));
     }
   }
   const auto budget = static_cast<std::size_t>(memory.options.working_memory_budget);

@@ -45,8 +45,10 @@ void TransferBudget::record(const FrameCost& cost, std::size_t working_memory_si
 
 std::optional<std::size_t> TransferBudget::budget() const {
   if (frames_ < kWarmUpFrames || !(per_node_ms_ > 0.0)) return std::nullopt;
+  // When the work that does not depend on WM alone reaches T at its 95th percentile, no WM
+  // size meets the aim, and emptying WM would only lose the map: the paper's count then.
   const double room = time_limit_ms_ - fixed_quantile_ms_;
-  if (!(room > 0.0)) return std::size_t{0};
+  if (!(room > 0.0)) return std::nullopt;
   return static_cast<std::size_t>(std::floor(room / per_node_ms_));
 }
 

@@ -27,8 +27,8 @@ class TransferBudget {
   /// Records a frame whose WM-scaling stages ran on `working_memory_size` nodes.
   void record(const FrameCost& cost, std::size_t working_memory_size);
   /// The WM size the next frame's WM-scaling stages may run on; std::nullopt while fewer than
-  /// kWarmUpFrames frames with a measurable WM cost were recorded (the paper's count applies
-  /// meanwhile).
+  /// kWarmUpFrames frames with a measurable WM cost were recorded, or when the fixed part's
+  /// 95th percentile alone reaches T (no WM size meets the aim: the paper's count applies).
   std::optional<std::size_t> budget() const;
 
   double perNodeMs() const { return per_node_ms_; }
@@ -36,6 +36,9 @@ class TransferBudget {
 
   /// Frames before the model is used: twice the cost per node's time constant.
   static constexpr std::size_t kWarmUpFrames = 20;
+  /// WM goes down to the budget by 1 / kConvergenceFrames of the excess per frame (the cost
+  /// per node's time constant), so that a budget that dips for a frame or two costs WM little.
+  static constexpr std::size_t kConvergenceFrames = 10;
 
  private:
   double time_limit_ms_;

@@ -343,7 +343,7 @@ std::vector<OptionEntry> memoryAndLoopEntries() {
       ENGRAM_OPTION(memory, time_limit_ms, "0",
                     "T: after a frame that took longer than this (ms), nodes move from WM to LTM "
                     "(>= 0; 0 = off; the paper's experiments use 700)"),
-      ENGRAM_OPTION(memory, transfer_policy, "time_budget",
+      ENGRAM_OPTION(memory, transfer_policy, "paper",
                     "How many nodes move to LTM under T: paper ((added + retrieved) + 1 after a "
                     "frame over T) or time_budget (also WM down to the size that fits T by the "
                     "frames measured: a fixed part plus a cost per WM node)"),

@@ -228,10 +228,12 @@ void Rtabmap::Impl::retrieveFromLongTermMemory(FrameContext& frame) {
 // Notes section 2: the time limit T (and the WM budget) bound the next frames' work.
 void Rtabmap::Impl::transferToLongTermMemory(FrameContext& frame, double frame_time_ms) {
   const Stopwatch stopwatch;
-  // Quantisation against WM's dictionary, the likelihood and the posterior over WM: the
-  // stages whose cost grows with WM (TransferPolicy::kTimeBudget's cost per node).
-  const double wm_scaling_ms =
-      frame.times.memory_ms + frame.times.likelihood_ms + frame.times.posterior_ms;
+  // The likelihood and the posterior over WM: the stages whose cost is proportional to WM
+  // (TransferPolicy::kTimeBudget's cost per node). Not the memory update: its quantisation
+  // costs about the same at 100 and 900 WM nodes (6-10 ms on the demo), and counted per node
+  // it would make a smaller WM look dearer per node, the budget smaller, and so on to an
+  // empty WM (measured: the demo's scaled-T run went down to 8 nodes).
+  const double wm_scaling_ms = frame.times.likelihood_ms + frame.times.posterior_ms;
   frame.transferred = memory.transfer(memory::FrameCost{frame_time_ms, wm_scaling_ms});
   scan_matcher.forget(frame.transferred);
   scan_loops.forget(frame.transferred);

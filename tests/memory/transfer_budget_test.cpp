@@ -49,9 +49,15 @@ SimulatedRun simulate(const CostModel& model, int frames, bool paper) {
       count = model.added_per_frame + model.retrieved_per_frame + 1;
     if (!paper) {
       budget.record({total, scaling}, working_memory - model.retrieved_per_frame);
-      // Down to the budget less the node the next frame adds before its likelihood.
-      if (const auto size = budget.budget(); size && working_memory + model.added_per_frame > *size)
-        count = std::max(count, working_memory + model.added_per_frame - *size);
+      // Towards the budget less the node the next frame adds before its likelihood: this
+      // frame's arrivals and a tenth of the rest of the excess, as Memory::transfer.
+      if (const auto size = budget.budget(); size && working_memory + model.added_per_frame > *size) {
+        const std::size_t excess = working_memory + model.added_per_frame - *size;
+        const std::size_t arrived = model.added_per_frame + model.retrieved_per_frame;
+        const std::size_t rest = excess > arrived ? excess - arrived : 0;
+        const std::size_t step = TransferBudget::kConvergenceFrames;
+        count = std::max(count, std::min(excess, arrived + (rest + step - 1) / step));
+      }
     }
     working_memory -= std::min(count, working_memory);
     run.working_memory.push_back(working_memory);
@@ -111,11 +117,10 @@ TEST(TransferBudget, NoBudgetBeforeTheWarmUpNorWithoutAMeasuredWorkingMemoryCost
   EXPECT_NEAR(static_cast<double>(*budget.budget()), 500.0, 10.0);
 }
 
-TEST(TransferBudget, AFixedPartOverTLeavesNoRoom) {
+TEST(TransferBudget, AFixedPartOverTGivesNoBudgetRatherThanAnEmptyWorkingMemory) {
   TransferBudget budget(100.0);
   for (int frame = 0; frame < 30; ++frame) budget.record({150.0, 10.0}, 100);
-  ASSERT_TRUE(budget.budget().has_value());
-  EXPECT_EQ(*budget.budget(), 0U);
+  EXPECT_FALSE(budget.budget().has_value());
 }
 
 }  // namespace

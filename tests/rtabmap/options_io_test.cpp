@@ -61,7 +61,7 @@ RtabmapOptions everyFieldChanged() {
   options.memory.retrieval_max_depth = 3;
   options.memory.recent_wm_ratio = 0.125;
   options.memory.keep_one_node_per_session = false;
-  options.memory.transfer_policy = memory::TransferPolicy::kPaper;
+  options.memory.transfer_policy = memory::TransferPolicy::kTimeBudget;
   options.storage.database_path = "/tmp/a map with spaces.db";
   options.storage.async_writes = true;
   options.storage.sqlite.image_format = ".png";

@@ -33,11 +33,10 @@ enum class TransferPolicy {
   /// The paper's rule: after a frame over T, (nodes added or retrieved this frame) + 1. It
   /// cannot catch up when most frames retrieve, nor when WM's cost grows per node.
   kPaper,
-  /// After every frame, WM down to the size that fits T by the frames measured so far (their
-  /// time as a fixed part plus a cost per WM node of quantisation, likelihood and posterior;
-  /// room left for a frame two mean absolute deviations above the fixed part's mean), and at
-  /// least the paper's count after a frame over T. The paper's rule until 20 frames are
-  /// measured.
+  /// After every frame, WM down to the size that fits T by the frames measured so far: their
+  /// time as a fixed part, planned at its 95th percentile, plus a cost per WM node of the
+  /// likelihood and the posterior; at least the paper's count after a frame over T. The
+  /// paper's rule until 20 frames are measured, and while the fixed part alone reaches T.
   kTimeBudget,
 };
 
@@ -46,8 +45,8 @@ ENGRAM_EXPORT std::string_view toString(TransferPolicy policy);
 /// What a frame cost, for the transfer (Memory::transfer).
 struct FrameCost {
   double total_ms = 0.0;  ///< The frame up to the transfer.
-  /// Of it, the stages whose cost grows with the WM size: quantisation against the dictionary
-  /// of WM's words, the likelihood and the posterior over WM (0: not measured).
+  /// Of it, the stages whose cost is proportional to the WM size: the likelihood and the
+  /// posterior over WM (0: not measured).
   double wm_scaling_ms = 0.0;
 };
 
@@ -70,8 +69,10 @@ struct ENGRAM_EXPORT MemoryOptions {
   /// T: after a frame whose processing took longer than this (ms), nodes move from WM to LTM
   /// (>= 0; default 0 = off, as the reference implementation; the paper's experiments use 700).
   double time_limit_ms = 0.0;
-  /// How many nodes move to LTM under T (default kTimeBudget; kPaper is the paper's rule).
-  TransferPolicy transfer_policy = TransferPolicy::kTimeBudget;
+  /// How many nodes move to LTM under T (default kPaper, the paper's rule; kTimeBudget holds
+  /// the 2520-frame stream closer to T but on the demo's scaled T empties WM to ~200 nodes,
+  /// where false loop closures get through: not the default until that is understood).
+  TransferPolicy transfer_policy = TransferPolicy::kPaper;
   /// After any frame, nodes move from WM to LTM until WM holds at most this many (>= 0;
   /// default 0 = no budget).
   int working_memory_budget = 0;
