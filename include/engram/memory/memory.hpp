@@ -70,7 +70,7 @@ struct ENGRAM_EXPORT MemoryOptions {
   /// (>= 0; default 0 = off, as the reference implementation; the paper's experiments use 700).
   double time_limit_ms = 0.0;
   /// How many nodes move to LTM under T (default kPaper, the paper's rule; kTimeBudget holds
-  /// the 2520-frame stream closer to T but on the demo's scaled T empties WM to ~200 nodes,
+  /// the 2520-frame stream closer to T but on the demo's scaled T took WM to 197 nodes,
   /// where false loop closures get through: not the default until that is understood).
   TransferPolicy transfer_policy = TransferPolicy::kPaper;
   /// After any frame, nodes move from WM to LTM until WM holds at most this many (>= 0;
