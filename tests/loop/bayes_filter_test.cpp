@@ -551,6 +551,10 @@ TEST(BayesFilter, TheColumnBoundKeepsTheCostPerPlaceConstantAndEveryDepthsShare)
     EXPECT_EQ((bounded_id - 1) % 40, 4) << bounded_id;
     EXPECT_NEAR(selectHypothesis(bounded.posterior()).value,
                 selectHypothesis(unbounded.posterior()).value, 0.01);
+    // Same input, same output.
+    BayesFilter again;
+    for (int frame = 0; frame < 4; ++frame) again.update(places, likelihood, graph.function(), {});
+    EXPECT_EQ(again.posterior(), bounded.posterior());
   }
 }
 
