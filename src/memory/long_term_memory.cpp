@@ -275,8 +275,8 @@ std::vector<NodeId> Memory::transfer(const FrameCost& cost) {
       const auto arrived =
           static_cast<std::size_t>(memory.added_this_frame + memory.retrieved_this_frame);
       const std::size_t rest = excess > arrived ? excess - arrived : 0;
-      count = std::max(count, std::min(excess, arrived + (rest + TransferBudget::kConvergenceFrames - 1) /
-                                                              TransferBudget::kConvergenceFrames));
+      const std::size_t frames = TransferBudget::kConvergenceFrames;
+      count = std::max(count, std::min(excess, arrived + (rest + frames - 1) / frames));
     }
   }
   const auto budget = static_cast<std::size_t>(memory.options.working_memory_budget);

@@ -51,8 +51,9 @@ SimulatedRun simulate(const CostModel& model, int frames, bool paper) {
       budget.record({total, scaling}, working_memory - model.retrieved_per_frame);
       // Towards the budget less the node the next frame adds before its likelihood: this
       // frame's arrivals and a tenth of the rest of the excess, as Memory::transfer.
-      if (const auto size = budget.budget(); size && working_memory + model.added_per_frame > *size) {
-        const std::size_t excess = working_memory + model.added_per_frame - *size;
+      const std::size_t next = working_memory + model.added_per_frame;
+      if (const auto size = budget.budget(); size && next > *size) {
+        const std::size_t excess = next - *size;
         const std::size_t arrived = model.added_per_frame + model.retrieved_per_frame;
         const std::size_t rest = excess > arrived ? excess - arrived : 0;
         const std::size_t step = TransferBudget::kConvergenceFrames;
