@@ -449,8 +449,8 @@ void loops(const Arguments& arguments) {
   for (std::size_t c = 0; c < lines.size(); ++c) {
     truth[lines[c]] = corrected[c].T_world_laser * raw[lines[c]].scan.T_robot_laser.inverse();
   }
-  // A node's pose: between corrected lines the nearest one's pose and the wheels' motion since place it (the
-  // wheels err by millimetres over the fraction of a second between two lines).
+  // A node's pose: between corrected lines, the nearest one's pose and the wheels' motion since
+  // place it (the wheels err by millimetres over the fraction of a second between two lines).
   const auto lineOf = [&](engram::NodeId node) {
     return nodeLine(storage, node, raw.size(), arguments.inputs[0], raw_log);
   };
@@ -477,10 +477,8 @@ void loops(const Arguments& arguments) {
     return engram::registration::registerScans2d(raw[lineOf(from)].scan, raw[lineOf(to)].scan,
                                                  expected, engram::registration::IcpOptions());
   };
-  const auto isFalse = [](const engram::Transform& expected, const engram::Transform& found) {
-    const engram::Transform error = expected.inverse() * found;
-    return error.translation().norm() > kFalseTranslation ||
-           engram::rotationAngle(error) > kFalseRotation;
+  const auto isFalse = [](double translation_error, double rotation_error) {
+    return translation_error > kFalseTranslation || rotation_error > kFalseRotation;
   };
   const engram::PoseGraph graph = engram::storage::loadStoredGraph(storage);
   struct Count {
@@ -504,12 +502,14 @@ void loops(const Arguments& arguments) {
     rotation.push_back(engram::rotationAngle(error));
     Count& count = counts[link.kind];
     ++count.all;
-    if (!isFalse(expected, link.transform)) continue;
+    if (!isFalse(translation.back(), rotation.back())) continue;
     ++count.against_poses;
     const engram::registration::RegistrationResult by_scans =
         refine(link.from, link.to, expected);
+    const engram::Transform refined_error = by_scans.transform.inverse() * link.transform;
     const bool after_refinement =
-        !by_scans.accepted() || isFalse(by_scans.transform, link.transform);
+        !by_scans.accepted() || isFalse(refined_error.translation().norm(),
+                                        engram::rotationAngle(refined_error));
     count.after_refinement += after_refinement;
     Json entry = {{"from", link.from},
                   {"to", link.to},
@@ -519,7 +519,6 @@ void loops(const Arguments& arguments) {
                   {"false_after_refinement", after_refinement},
                   {"refinement", std::string(engram::registration::toString(by_scans.status))}};
     if (by_scans.accepted()) {
-      const engram::Transform refined_error = by_scans.transform.inverse() * link.transform;
       entry["refined_translation_error_m"] = refined_error.translation().norm();
       entry["refined_rotation_error_rad"] = engram::rotationAngle(refined_error);
     }

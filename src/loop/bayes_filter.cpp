@@ -93,9 +93,6 @@ std::vector<NodeId> invalidatingNodes(const std::vector<NodeId>& old_working_mem
   return invalidating;
 }
 
-// Notes section 4: P(j | i) = coefficients[d + 1] for the nodes j at graph depth d from i; the
-// mass of neighbours outside WM goes to the diagonal; the places are rescaled to sum to
-// 1 - coefficients[0]. Sums run in ascending node order, as with the former std::map column.
 // The depth beyond which the coefficients hold under 1 % of a chain's column (the place, then
 // two nodes per depth): a bounded walk always goes that deep (4 with the defaults).
 int fullDepth(const std::vector<double>& coefficients) {
@@ -111,6 +108,9 @@ int fullDepth(const std::vector<double>& coefficients) {
   return max_depth;
 }
 
+// Notes section 4: P(j | i) = coefficients[d + 1] for the nodes j at graph depth d from i; the
+// mass of neighbours outside WM goes to the diagonal; the places are rescaled to sum to
+// 1 - coefficients[0]. Sums run in ascending node order, as with the former std::map column.
 // With a bound (max_column_size > 0) the neighbourhood is walked every depth up to
 // `full_depth`, and further only while it lists fewer than `max_nodes` nodes. Then every depth
 // keeps the same fraction of its nodes (rounded up: at least one), the most recent (largest
@@ -137,11 +137,13 @@ PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot
   }
   std::vector<std::size_t> per_depth(static_cast<std::size_t>(max_depth) + 1, 0);
   std::size_t within = 0;
+  std::size_t newer_at_zero = 0;  // the place's passes more recent than it
   for (const auto& [node, depth] : depths) {
     ENGRAM_CHECK(depth >= 0, "neighbourhood of ", place, " lists node ", node, " at depth ", depth);
     if (depth > max_depth) continue;
     ++per_depth[static_cast<std::size_t>(depth)];
     ++within;
+    newer_at_zero += depth == 0 && node > place;
   }
   // weight[d]: the coefficient mass each kept node of depth d carries; kept[d]: how many.
   std::vector<std::size_t> kept = per_depth;
@@ -158,11 +160,7 @@ PredictionColumn buildColumn(NodeId place, const std::unordered_map<NodeId, Slot
   // Ids ascend, so the last kept[d] nodes of depth d are its most recent; `remaining` counts
   // down the nodes of each depth not yet seen. At depth 0 the place takes one of the kept slots.
   std::vector<std::size_t> remaining = per_depth;
-  const bool place_among_recent = [&] {
-    std::size_t newer = 0;
-    for (const auto& [node, depth] : depths) newer += depth == 0 && node > place;
-    return newer < kept[0];
-  }();
+  const bool place_among_recent = newer_at_zero < kept[0];
   const std::size_t kept_at_zero = place_among_recent ? kept[0] : kept[0] - 1;  // besides the place
   PredictionColumn column;
   column.visited.reserve(depths.size());
@@ -215,6 +213,8 @@ struct BayesFilter::Impl {
   std::vector<Slot> free_slots;
   std::unordered_map<NodeId, PredictionColumn> columns;
   std::size_t columns_rebuilt_last_update = 0;
+  // The depth a bounded neighbourhood is always walked to (every depth without a bound).
+  int full_depth = std::numeric_limits<int>::max();
 
   void assignSlots(const std::vector<NodeId>& new_working_memory);
   void refreshColumns(const std::vector<NodeId>& new_working_memory,
@@ -270,8 +270,6 @@ void BayesFilter::Impl::refreshColumns(const std::vector<NodeId>& new_working_me
   const std::size_t max_column_nodes =
       options.max_column_size > 0 ? static_cast<std::size_t>(options.max_column_size)
                                   : std::numeric_limits<std::size_t>::max();
-  const int full_depth = options.max_column_size > 0 ? fullDepth(coefficients)
-                                                     : std::numeric_limits<int>::max();
   for (NodeId place : working_memory) {
     auto cached = columns.find(place);
     const bool stale = cached == columns.end() || containsSorted(invalidating, place) ||
@@ -366,6 +364,7 @@ void BayesFilter::Impl::correct(const std::map<NodeId, double>& predicted,
 BayesFilter::BayesFilter(const BayesFilterOptions& options) : impl_(std::make_unique<Impl>()) {
   requireValid(options);
   impl_->options = options;
+  if (options.max_column_size > 0) impl_->full_depth = fullDepth(options.prediction_coefficients);
 }
 
 BayesFilter::~BayesFilter() = default;

@@ -31,9 +31,6 @@ class TransferBudget {
   /// 95th percentile alone reaches T (no WM size meets the aim: the paper's count applies).
   std::optional<std::size_t> budget() const;
 
-  double perNodeMs() const { return per_node_ms_; }
-  double fixedQuantileMs() const { return fixed_quantile_ms_; }
-
   /// Frames before the model is used: twice the cost per node's time constant.
   static constexpr std::size_t kWarmUpFrames = 20;
   /// WM goes down to the budget by 1 / kConvergenceFrames of the excess per frame (the cost
